@@ -1,0 +1,10 @@
+//! `kinecon invdyn`: not written yet — running it fails with a clear message.
+
+/// Arguments of `kinecon invdyn` (none yet).
+#[derive(clap::Args, Debug)]
+pub struct Args {}
+
+/// Fails: this sub-command is not implemented yet.
+pub fn run(_args: Args) -> anyhow::Result<()> {
+    anyhow::bail!("`kinecon invdyn` is not implemented yet")
+}

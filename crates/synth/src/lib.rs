@@ -1,0 +1,1 @@
+//! Skeleton: this crate is being written (see the open issues). It exports nothing yet.
