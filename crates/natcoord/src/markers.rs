@@ -1,0 +1,182 @@
+//! The constant marker map q ↦ marker positions (eq. 18) and the measured coordinates q_m of
+//! a frame by linear least squares per body (eq. 19).
+
+use crate::body::{self, NB};
+use crate::model::Model;
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
+
+/// Per body: the markers attached to it with their shape-function weights n(c).
+#[derive(Clone, Debug)]
+pub struct MarkerMap {
+    /// `per_body[b]` = list of (marker index, n(c) of the marker on body b).
+    pub per_body: Vec<Vec<(usize, [f64; 4])>>,
+    /// Σ_k n_k n_kᵀ per body (the 4×4 factor of the marker metric W_b = N_b ⊗ I₃).
+    pub normal: Vec<Matrix4<f64>>,
+}
+
+/// How the measured coordinates of one body were obtained in a frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BodyFit {
+    /// Linear least squares over ≥ 4 markers not in one plane (eq. 19).
+    Linear,
+    /// Too few markers for a linear fit: rigid (Kabsch) fit of the reference marker layout.
+    Rigid,
+    /// Fewer than 3 usable markers: the body's coordinates are NaN in this frame.
+    Missing,
+}
+
+impl MarkerMap {
+    /// Builds the marker map of a model.
+    pub fn new(model: &Model) -> Self {
+        let nb = model.bodies.len();
+        let mut per_body = vec![Vec::new(); nb];
+        for (m, mk) in model.markers.iter().enumerate() {
+            for (b, c) in &mk.attachments {
+                per_body[*b].push((m, body::shape(c)));
+            }
+        }
+        let normal = per_body
+            .iter()
+            .map(|list| {
+                let mut a = Matrix4::zeros();
+                for (_, n) in list {
+                    let v = Vector4::from(*n);
+                    a += v * v.transpose();
+                }
+                a
+            })
+            .collect();
+        MarkerMap { per_body, normal }
+    }
+
+    /// Measured coordinates q_m of one frame from marker positions (model marker order,
+    /// metres, NaN = missing): per body q_b = argmin Σ_k |m_k − n(c_k) ⊗ q_b|², i.e.
+    /// the 4×3 system (Σ n nᵀ) Q = Σ n m_kᵀ (eq. 19). Writes `q` (length n) and returns
+    /// how each body was fitted.
+    pub fn measured_coordinates(
+        &self,
+        model: &Model,
+        markers: &[[f64; 3]],
+        q: &mut [f64],
+        fits: &mut [BodyFit],
+    ) {
+        for (b, list) in self.per_body.iter().enumerate() {
+            let qb = &mut q[NB * b..NB * b + NB];
+            let mut a = Matrix4::zeros();
+            let mut rhs = [Vector4::zeros(); 3];
+            let mut count = 0;
+            for (m, n) in list {
+                let p = markers[*m];
+                if !p.iter().all(|x| x.is_finite()) {
+                    continue;
+                }
+                count += 1;
+                let nv = Vector4::from(*n);
+                a += nv * nv.transpose();
+                for d in 0..3 {
+                    rhs[d] += nv * p[d];
+                }
+            }
+            // Well-conditioned linear fit?  (eigenvalue ratio, scale-free)
+            let eig = a.symmetric_eigenvalues();
+            let (mn, mx) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+                (lo.min(e), hi.max(e))
+            });
+            if count >= 4 && mn > 1e-8 * mx {
+                if let Some(ch) = a.cholesky() {
+                    for (d, r) in rhs.iter().enumerate() {
+                        let x = ch.solve(r);
+                        for blk in 0..4 {
+                            qb[3 * blk + d] = x[blk];
+                        }
+                    }
+                    fits[b] = BodyFit::Linear;
+                    continue;
+                }
+            }
+            if count >= 3 && rigid_fit(model, b, list, markers, qb) {
+                fits[b] = BodyFit::Rigid;
+            } else {
+                qb.fill(f64::NAN);
+                fits[b] = BodyFit::Missing;
+            }
+        }
+    }
+}
+
+/// Kabsch fit of the reference marker layout of body b to the measured markers; writes the
+/// rotated/translated reference coordinates. False if the markers are collinear.
+fn rigid_fit(
+    model: &Model,
+    b: usize,
+    list: &[(usize, [f64; 4])],
+    markers: &[[f64; 3]],
+    qb: &mut [f64],
+) -> bool {
+    let q0 = &model.bodies[b].reference;
+    let mut p0 = Vec::with_capacity(list.len());
+    let mut p1 = Vec::with_capacity(list.len());
+    for (m, n) in list {
+        let p = markers[*m];
+        if !p.iter().all(|x| x.is_finite()) {
+            continue;
+        }
+        let mut r = Vector3::zeros();
+        for blk in 0..4 {
+            r += Vector3::new(q0[3 * blk], q0[3 * blk + 1], q0[3 * blk + 2]) * n[blk];
+        }
+        p0.push(r);
+        p1.push(Vector3::from(p));
+    }
+    let k = p0.len() as f64;
+    let c0 = p0.iter().sum::<Vector3<f64>>() / k;
+    let c1 = p1.iter().sum::<Vector3<f64>>() / k;
+    let mut h = Matrix3::zeros();
+    for (a, bb) in p0.iter().zip(&p1) {
+        h += (a - c0) * (bb - c1).transpose();
+    }
+    let svd = h.svd(true, true);
+    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+        return false;
+    };
+    let s = svd.singular_values;
+    if s[1] <= 1e-10 * s[0].max(1e-300) {
+        return false; // collinear markers: rotation about their line undetermined
+    }
+    let mut d = Matrix3::identity();
+    if (vt.transpose() * u.transpose()).determinant() < 0.0 {
+        d[(2, 2)] = -1.0;
+    }
+    let r = vt.transpose() * d * u.transpose();
+    let t = c1 - r * c0;
+    for (blk, is_point) in [(0, true), (1, true), (2, false), (3, false)] {
+        let x = Vector3::new(q0[3 * blk], q0[3 * blk + 1], q0[3 * blk + 2]);
+        let y = if is_point { r * x + t } else { r * x };
+        qb[3 * blk..3 * blk + 3].copy_from_slice(y.as_slice());
+    }
+    true
+}
+
+/// Estimates the local coordinates of a marker on body b from a trajectory of body
+/// coordinates and measured marker positions: c = mean over frames of X(q)⁻¹ (m − r_i),
+/// frames with a missing marker or a singular basis skipped. `None` when no frame is usable.
+pub fn estimate_marker_local(
+    body_q: impl Iterator<Item = [f64; 12]>,
+    marker: impl Iterator<Item = [f64; 3]>,
+) -> Option<[f64; 3]> {
+    let mut s = [0.0; 3];
+    let mut k = 0usize;
+    for (qb, m) in body_q.zip(marker) {
+        if !m.iter().chain(qb.iter()).all(|x| x.is_finite()) {
+            continue;
+        }
+        if let Some(c) = body::local_coords(&qb, &m) {
+            for d in 0..3 {
+                s[d] += c[d];
+            }
+            k += 1;
+        }
+    }
+    (k > 0).then(|| [s[0] / k as f64, s[1] / k as f64, s[2] / k as f64])
+}
