@@ -1,0 +1,77 @@
+//! Atomic writes: write to a temporary file in the target directory, then rename.
+
+use crate::FormatError;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes `path` atomically: `fill` writes into a temporary file created in the same
+/// directory, which is flushed, synced and renamed over `path` only if `fill` succeeds.
+/// On any error the temporary file is removed and `path` is left untouched.
+///
+/// This does not know which files are inputs of the run: callers that must not overwrite an
+/// input call [`ensure_not_input`] first (or use [`write_atomic_guarded`]).
+pub fn write_atomic<F>(path: &Path, fill: F) -> Result<(), FormatError>
+where
+    F: FnOnce(&mut dyn Write) -> Result<(), FormatError>,
+{
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = tempfile::Builder::new()
+        .prefix(".kinecon-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .map_err(|e| FormatError::io(path, "cannot create a temporary file beside", e))?;
+    let (file, tmp_path) = tmp.into_parts();
+    let mut w = std::io::BufWriter::new(file);
+    fill(&mut w)?;
+    let file = w
+        .into_inner()
+        .map_err(|e| FormatError::io(path, "cannot write", e.into_error()))?;
+    file.sync_all()
+        .map_err(|e| FormatError::io(path, "cannot write", e))?;
+    drop(file);
+    tmp_path
+        .persist(path)
+        .map_err(|e| FormatError::io(path, "cannot rename the temporary file to", e.error))?;
+    Ok(())
+}
+
+/// [`write_atomic`] after [`ensure_not_input`]`(path, inputs)`.
+pub fn write_atomic_guarded<F>(path: &Path, inputs: &[&Path], fill: F) -> Result<(), FormatError>
+where
+    F: FnOnce(&mut dyn Write) -> Result<(), FormatError>,
+{
+    ensure_not_input(path, inputs)?;
+    write_atomic(path, fill)
+}
+
+/// Fails with [`FormatError::WouldOverwriteInput`] if `output` names the same file as one of
+/// `inputs` (compared after resolving `.`/`..` and symbolic links; an output that does not
+/// exist yet is compared through its canonical parent directory).
+pub fn ensure_not_input(output: &Path, inputs: &[&Path]) -> Result<(), FormatError> {
+    let out = resolve(output);
+    for input in inputs {
+        if resolve(input) == out {
+            return Err(FormatError::WouldOverwriteInput {
+                path: output.to_path_buf(),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn resolve(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    let parent = match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    match (parent.canonicalize(), p.file_name()) {
+        (Ok(d), Some(f)) => d.join(f),
+        _ => p.to_path_buf(),
+    }
+}

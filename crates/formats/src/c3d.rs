@@ -1,0 +1,912 @@
+//! C3D files: markers, analog channels and force platforms (TYPE 2 and 4).
+//!
+//! Reading goes in three steps:
+//! 1. our own bounds-checked walk of the header and parameter section
+//!    ([`c3d_params`](crate)): magic byte, processor type, block pointers, every parameter
+//!    record, and the size of the data section that the header and parameters imply. A file
+//!    that fails here never reaches c3dio;
+//! 2. c3dio (`C3d::from_bytes`) decodes the point and analog data (Intel/DEC/MIPS, integer or
+//!    float storage, residuals, analog offset/scale/gen-scale), inside
+//!    `std::panic::catch_unwind` as a last resort: c3dio 0.8 indexes slices directly and
+//!    unwraps, so a panic is turned into a [`FormatError::C3d`] instead of aborting the
+//!    caller (step 1 is designed so this should not happen);
+//! 3. the force-platform parameters are read from our own parameter walk, because c3dio
+//!    0.8 loses TYPE-4 calibration matrices and stores channel numbers in a `u8`.
+
+use crate::c3d_params::{parse_layout, Layout};
+use crate::{FormatError, MarkerTrial, Table, Units};
+use std::path::Path;
+
+/// Analog channels, scaled to physical units: `(raw - OFFSET) * SCALE * GEN_SCALE`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct AnalogData {
+    /// Sampling rate, Hz.
+    pub rate_hz: f64,
+    /// Channel labels (ANALOG:LABELS).
+    pub labels: Vec<String>,
+    /// Channel units (ANALOG:UNITS), empty strings if absent.
+    pub units: Vec<String>,
+    /// Channel descriptions (ANALOG:DESCRIPTIONS), empty strings if absent.
+    pub descriptions: Vec<String>,
+    /// One vector per channel, all of length `n_samples`.
+    pub channels: Vec<Vec<f64>>,
+    /// Samples per channel.
+    pub n_samples: usize,
+}
+
+impl AnalogData {
+    /// The channel called `name` (first match).
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        self.labels
+            .iter()
+            .position(|l| l == name)
+            .map(|i| self.channels[i].as_slice())
+    }
+}
+
+/// One force platform as described by the FORCE_PLATFORM group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ForcePlatform {
+    /// FORCE_PLATFORM:TYPE (2 or 4; others are not loaded).
+    pub kind: u16,
+    /// CORNERS, laboratory frame, in the file's point units (as `MarkerTrial::units`).
+    pub corners: [[f64; 3]; 4],
+    /// ORIGIN as stored (plate frame, point units).
+    pub origin: [f64; 3],
+    /// 0-based analog channel indices of Fx Fy Fz Mx My Mz (from FORCE_PLATFORM:CHANNEL).
+    pub channels: [usize; 6],
+    /// CAL_MATRIX (row-major, `cal[i][j]` multiplies channel j into output i); TYPE 4 only.
+    pub cal_matrix: Option<[[f64; 6]; 6]>,
+    /// Factor from point units to metres (corners, origin).
+    pub length_to_m: f64,
+    /// Factor from the moment channels' unit to N·m (1e-3 for N·mm).
+    pub moment_to_nm: f64,
+}
+
+/// How to remove the unloaded-plate offset before computing COP etc.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum Baseline {
+    /// No zeroing (as ezc3d and as the file's data are).
+    #[default]
+    None,
+    /// Subtract the mean of the six (calibrated) channels over analog samples `start..end`.
+    Samples {
+        /// First analog sample (0-based).
+        start: usize,
+        /// One past the last analog sample.
+        end: usize,
+    },
+    /// Use FORCE_PLATFORM:ZERO (first and last point frame, 1-based) when it names a range
+    /// (ZERO[1] >= ZERO[0] >= 1); otherwise no zeroing.
+    ZeroParameter,
+}
+
+/// Options of the force-platform computation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlatformOptions {
+    /// Below this vertical (plate-normal) force, N, COP and free moment are NaN.
+    pub threshold_n: f64,
+    /// Offset removal.
+    pub baseline: Baseline,
+}
+
+impl Default for PlatformOptions {
+    fn default() -> Self {
+        PlatformOptions {
+            threshold_n: 20.0,
+            baseline: Baseline::None,
+        }
+    }
+}
+
+/// Force-platform output per sample, laboratory frame, SI units.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlatformData {
+    /// Sampling rate, Hz.
+    pub rate_hz: f64,
+    /// Time of sample 0, s (same origin as [`MarkerTrial::time`]).
+    pub start_time: f64,
+    /// Ground reaction force on the subject, N.
+    pub force: Vec<[f64; 3]>,
+    /// Moment about the centre of the plate surface (mean of the corners), N·m.
+    pub moment: Vec<[f64; 3]>,
+    /// Centre of pressure, m; NaN below the threshold.
+    pub cop: Vec<[f64; 3]>,
+    /// Free moment (about the COP, along the plate normal), N·m; NaN below the threshold.
+    pub free_moment: Vec<[f64; 3]>,
+    /// Vertical force in the plate frame, N (used for the threshold), unmasked.
+    pub fz_plate: Vec<f64>,
+    /// Whether the plate is loaded (|plate Fz| >= threshold).
+    pub loaded: Vec<bool>,
+}
+
+impl PlatformData {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.force.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.force.is_empty()
+    }
+
+    /// Index of the sample with the largest |plate Fz|.
+    pub fn peak_sample(&self) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, f) in self.fz_plate.iter().enumerate() {
+            if f.is_finite() && best.is_none_or(|(_, b)| f.abs() > b) {
+                best = Some((i, f.abs()));
+            }
+        }
+        best.map(|b| b.0)
+    }
+
+    /// Linear interpolation to `rate_hz` (e.g. the marker rate), same start time. When the
+    /// analog rate is an integer multiple of `rate_hz` this picks the samples aligned with
+    /// each frame exactly (no averaging, no filtering: low-pass first if aliasing matters).
+    /// A masked (NaN) neighbour makes an interpolated COP NaN.
+    pub fn resample_to(&self, rate_hz: f64) -> PlatformData {
+        let n = self.len();
+        if n == 0 || !(rate_hz > 0.0) || !(self.rate_hz > 0.0) {
+            return PlatformData {
+                rate_hz,
+                start_time: self.start_time,
+                ..Default::default()
+            };
+        }
+        let ratio = self.rate_hz / rate_hz;
+        let m = ((n - 1) as f64 / ratio + 1e-9).floor() as usize + 1;
+        let pick = |k: usize| -> (usize, f64) {
+            let x = k as f64 * ratio;
+            let i = (x + 1e-9).floor() as usize;
+            let frac = x - i as f64;
+            if frac < 1e-9 || i + 1 >= n {
+                (i.min(n - 1), 0.0)
+            } else {
+                (i, frac)
+            }
+        };
+        let lerp3 = |v: &[[f64; 3]], i: usize, f: f64| -> [f64; 3] {
+            if f == 0.0 {
+                v[i]
+            } else {
+                let (a, b) = (v[i], v[i + 1]);
+                [
+                    a[0] + f * (b[0] - a[0]),
+                    a[1] + f * (b[1] - a[1]),
+                    a[2] + f * (b[2] - a[2]),
+                ]
+            }
+        };
+        let mut out = PlatformData {
+            rate_hz,
+            start_time: self.start_time,
+            ..Default::default()
+        };
+        for k in 0..m {
+            let (i, f) = pick(k);
+            out.force.push(lerp3(&self.force, i, f));
+            out.moment.push(lerp3(&self.moment, i, f));
+            out.cop.push(lerp3(&self.cop, i, f));
+            out.free_moment.push(lerp3(&self.free_moment, i, f));
+            let fz = if f == 0.0 {
+                self.fz_plate[i]
+            } else {
+                self.fz_plate[i] + f * (self.fz_plate[i + 1] - self.fz_plate[i])
+            };
+            out.fz_plate.push(fz);
+            out.loaded.push(if f == 0.0 {
+                self.loaded[i]
+            } else {
+                self.loaded[i] && self.loaded[i + 1]
+            });
+        }
+        out
+    }
+}
+
+type M3 = [[f64; 3]; 3];
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn norm(a: [f64; 3]) -> [f64; 3] {
+    let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    if n > 0.0 {
+        [a[0] / n, a[1] / n, a[2] / n]
+    } else {
+        [f64::NAN; 3]
+    }
+}
+fn mul(r: &M3, v: [f64; 3]) -> [f64; 3] {
+    [
+        r[0][0] * v[0] + r[0][1] * v[1] + r[0][2] * v[2],
+        r[1][0] * v[0] + r[1][1] * v[1] + r[1][2] * v[2],
+        r[2][0] * v[0] + r[2][1] * v[1] + r[2][2] * v[2],
+    ]
+}
+
+impl ForcePlatform {
+    /// Rotation plate → laboratory (columns = plate axes in the lab) and the centre of the
+    /// plate surface (mean of the corners) in metres. Plate axes from CORNERS:
+    /// x ∥ c1 − c2, y ⟂ x in the plate plane towards c1 − c4, z = x × y.
+    pub fn frame(&self) -> (M3, [f64; 3]) {
+        let c = &self.corners;
+        let x = sub(c[0], c[1]);
+        let y0 = sub(c[0], c[3]);
+        let z = cross(x, y0);
+        let y = cross(z, x);
+        let (x, y, z) = (norm(x), norm(y), norm(z));
+        let r = [[x[0], y[0], z[0]], [x[1], y[1], z[1]], [x[2], y[2], z[2]]];
+        let s = self.length_to_m;
+        let mut centre = [0.0; 3];
+        for corner in c {
+            for a in 0..3 {
+                centre[a] += corner[a] * s / 4.0;
+            }
+        }
+        (r, centre)
+    }
+
+    /// Centre of the plate surface in the file's point units.
+    pub fn centre(&self) -> [f64; 3] {
+        let mut m = [0.0; 3];
+        for c in &self.corners {
+            for a in 0..3 {
+                m[a] += c[a] / 4.0;
+            }
+        }
+        m
+    }
+
+    /// Force, moment, COP and free moment for every analog sample. See the crate
+    /// documentation for the equations. `zero_frames` is FORCE_PLATFORM:ZERO (used by
+    /// [`Baseline::ZeroParameter`]), `spf` the analog samples per point frame.
+    pub fn compute(
+        &self,
+        analog: &AnalogData,
+        opts: &PlatformOptions,
+        zero_frames: [u16; 2],
+        spf: usize,
+    ) -> PlatformData {
+        let n = analog.n_samples;
+        let ch: Vec<&[f64]> = self
+            .channels
+            .iter()
+            .map(|&c| analog.channels.get(c).map_or(&[][..], |v| v.as_slice()))
+            .collect();
+        let raw = |i: usize| -> [f64; 6] {
+            let mut v = [0.0; 6];
+            for j in 0..6 {
+                v[j] = ch[j].get(i).copied().unwrap_or(f64::NAN);
+            }
+            if let (4, Some(cal)) = (self.kind, &self.cal_matrix) {
+                let mut o = [0.0; 6];
+                for (a, row) in cal.iter().enumerate() {
+                    o[a] = row.iter().zip(&v).map(|(c, x)| c * x).sum();
+                }
+                v = o;
+            }
+            v
+        };
+        let window = match opts.baseline {
+            Baseline::None => None,
+            Baseline::Samples { start, end } => Some((start, end)),
+            Baseline::ZeroParameter => {
+                let (a, b) = (zero_frames[0] as usize, zero_frames[1] as usize);
+                (a >= 1 && b >= a).then(|| ((a - 1) * spf, b * spf))
+            }
+        };
+        let mut base = [0.0; 6];
+        if let Some((a, b)) = window {
+            let b = b.min(n);
+            if a < b {
+                for i in a..b {
+                    let v = raw(i);
+                    for j in 0..6 {
+                        base[j] += v[j] / (b - a) as f64;
+                    }
+                }
+            }
+        }
+        let (r, centre) = self.frame();
+        let s = self.length_to_m;
+        let mut o = [self.origin[0] * s, self.origin[1] * s, self.origin[2] * s];
+        if o[2] > 0.0 {
+            // ORIGIN is the vector from the surface centre to the transducer origin with the
+            // plate z axis pointing down; vendors store it with either sign (as ezc3d, we
+            // take the one with z <= 0).
+            o = [-o[0], -o[1], -o[2]];
+        }
+        let mut out = PlatformData {
+            rate_hz: analog.rate_hz,
+            ..Default::default()
+        };
+        for i in 0..n {
+            let v = raw(i);
+            let f = [v[0] - base[0], v[1] - base[1], v[2] - base[2]];
+            let m0 = [
+                (v[3] - base[3]) * self.moment_to_nm,
+                (v[4] - base[4]) * self.moment_to_nm,
+                (v[5] - base[5]) * self.moment_to_nm,
+            ];
+            // Moment about the surface centre: M_c = M_o + F × o.
+            let fxo = cross(f, o);
+            let m = [m0[0] + fxo[0], m0[1] + fxo[1], m0[2] + fxo[2]];
+            let loaded = f[2].abs() >= opts.threshold_n;
+            let (cop, tz) = if loaded {
+                let cx = -m[1] / f[2];
+                let cy = m[0] / f[2];
+                let tz = m[2] - (cx * f[1] - cy * f[0]);
+                let c = mul(&r, [cx, cy, 0.0]);
+                (
+                    [c[0] + centre[0], c[1] + centre[1], c[2] + centre[2]],
+                    mul(&r, [0.0, 0.0, tz]),
+                )
+            } else {
+                ([f64::NAN; 3], [f64::NAN; 3])
+            };
+            out.force.push(mul(&r, f));
+            out.moment.push(mul(&r, m));
+            out.cop.push(cop);
+            out.free_moment.push(tz);
+            out.fz_plate.push(f[2]);
+            out.loaded.push(loaded);
+        }
+        out
+    }
+}
+
+/// A C3D file as read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct C3dTrial {
+    /// Marker trajectories (all POINT entries, including virtual points), file units;
+    /// a negative residual (gap) is NaN.
+    pub markers: MarkerTrial,
+    /// POINT:DESCRIPTIONS, one per marker (empty strings if absent).
+    pub descriptions: Vec<String>,
+    /// Residual per frame and marker (frame-major like `markers.positions`); negative = gap.
+    pub residuals: Vec<f32>,
+    /// ANALOG:RATE, Hz (0 without analogs).
+    pub analog_rate_hz: f64,
+    /// Analog channels, scaled.
+    pub analog: AnalogData,
+    /// Force platforms of TYPE 2 and 4, in FORCE_PLATFORM order.
+    pub platforms: Vec<ForcePlatform>,
+    /// 1-based numbers (in FORCE_PLATFORM order) of the platforms that were skipped because
+    /// their TYPE is not 2 or 4, with that type.
+    pub skipped_platforms: Vec<(usize, i32)>,
+    /// FORCE_PLATFORM:ZERO ([0, 0] if absent).
+    pub zero: [u16; 2],
+    /// Analog samples per point frame.
+    pub samples_per_frame: usize,
+    /// MANUFACTURER:COMPANY and SOFTWARE, if present.
+    pub manufacturer: String,
+}
+
+impl C3dTrial {
+    /// Force-platform data of platform `k` (0-based) at the analog rate.
+    pub fn platform_data(&self, k: usize, opts: &PlatformOptions) -> Option<PlatformData> {
+        let p = self.platforms.get(k)?;
+        let mut d = p.compute(&self.analog, opts, self.zero, self.samples_per_frame);
+        d.start_time = self.markers.time(0);
+        Some(d)
+    }
+}
+
+/// Reads a C3D file.
+pub fn read(path: impl AsRef<Path>) -> Result<C3dTrial, FormatError> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|e| FormatError::io(path, "cannot read", e))?;
+    parse(&bytes, &path.display().to_string())
+}
+
+fn strings(
+    l: &Layout,
+    group: &str,
+    name: &str,
+    file: &str,
+    utf8_required: bool,
+) -> Result<Vec<String>, FormatError> {
+    let mut out = Vec::new();
+    let mut keys = vec![format!("{group}:{name}")];
+    for k in 2..=99 {
+        let key = format!("{group}:{name}{k}");
+        if l.get(&key).is_some() {
+            keys.push(key);
+        } else {
+            break;
+        }
+    }
+    for key in keys {
+        let Some(v) = l.byte_strings(&key) else {
+            if l.get(&key).is_some() {
+                return Err(FormatError::c3d(
+                    file,
+                    format!("parameter {key}"),
+                    "not a character parameter",
+                ));
+            }
+            continue;
+        };
+        for (i, s) in v.into_iter().enumerate() {
+            match String::from_utf8(s) {
+                Ok(s) => out.push(s),
+                Err(e) if utf8_required => {
+                    return Err(FormatError::c3d(
+                        file,
+                        format!("parameter {key}"),
+                        format!(
+                            "entry {} is not valid UTF-8 text ({})",
+                            i + 1,
+                            e.utf8_error()
+                        ),
+                    ))
+                }
+                Err(e) => out.push(String::from_utf8_lossy(e.as_bytes()).into_owned()),
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Parses C3D bytes; `file` names the source in errors.
+pub fn parse(bytes: &[u8], file: &str) -> Result<C3dTrial, FormatError> {
+    let l = parse_layout(bytes, file)?;
+    let e = |loc: &str, msg: String| FormatError::c3d(file, loc, msg);
+
+    // ---- sizes implied by header and parameters --------------------------------------
+    let used = l.number("POINT:USED", true).unwrap_or(0.0) as usize;
+    if used != l.n_points {
+        return Err(e(
+            "parameter POINT:USED",
+            format!("{used} points but the header says {}", l.n_points),
+        ));
+    }
+    let analog_used = l.number("ANALOG:USED", true).unwrap_or(0.0) as usize;
+    let spf = if analog_used == 0 { 0 } else { l.analog_spf };
+    if analog_used * spf != l.analog_per_frame {
+        return Err(e(
+            "parameter ANALOG:USED",
+            format!(
+                "{analog_used} channels x {spf} samples per frame but the header says {} analog values per frame",
+                l.analog_per_frame
+            ),
+        ));
+    }
+    let float = l.scale < 0.0;
+    let word = if float { 4 } else { 2 };
+    let bytes_per_frame = l.n_points * 4 * word + l.analog_per_frame * word;
+    if bytes_per_frame == 0 {
+        return Err(e("header", "no points and no analog channels".into()));
+    }
+    if l.last_frame < l.first_frame || l.first_frame == 0 {
+        return Err(e(
+            "header",
+            format!(
+                "frames {}..{} are not a valid range",
+                l.first_frame, l.last_frame
+            ),
+        ));
+    }
+    let header_frames = l.last_frame - l.first_frame + 1;
+    let frames = match l.number("POINT:FRAMES", true) {
+        Some(v) if v >= 1.0 => v as usize,
+        _ => header_frames,
+    };
+    let data_off = 512 * (l.data_start - 1);
+    let data_len = bytes.len() - data_off;
+    let need = frames.max(header_frames).checked_mul(bytes_per_frame);
+    match need {
+        Some(n) if n <= data_len => {}
+        _ => {
+            return Err(e(
+                &format!("byte offset {data_off}"),
+                format!(
+                    "{} frames x {bytes_per_frame} bytes need {} bytes of data, the file has {data_len} (truncated?)",
+                    frames.max(header_frames),
+                    need.map_or("too many".to_string(), |n| n.to_string())
+                ),
+            ))
+        }
+    }
+    if !(l.rate.is_finite() && l.rate > 0.0) {
+        return Err(e("header word 11", format!("point rate {} Hz", l.rate)));
+    }
+
+    // ---- labels, units -------------------------------------------------------------
+    let mut labels = strings(&l, "POINT", "LABELS", file, true)?;
+    if labels.len() < used {
+        return Err(e(
+            "parameter POINT:LABELS",
+            format!("{} labels for {used} points", labels.len()),
+        ));
+    }
+    labels.truncate(used);
+    for (i, lab) in labels.iter_mut().enumerate() {
+        if lab.is_empty() {
+            *lab = format!("point{}", i + 1);
+        }
+    }
+    let mut descriptions = strings(&l, "POINT", "DESCRIPTIONS", file, false)?;
+    descriptions.resize(used, String::new());
+    let unit_str = strings(&l, "POINT", "UNITS", file, false)?
+        .into_iter()
+        .next()
+        .unwrap_or_default();
+    let (units, ufac) = if unit_str.is_empty() {
+        (Units::M, 1.0)
+    } else {
+        Units::parse_with_factor(&unit_str).ok_or_else(|| {
+            e(
+                "parameter POINT:UNITS",
+                format!("unknown length unit `{unit_str}`"),
+            )
+        })?
+    };
+
+    // ---- c3dio: data decoding -------------------------------------------------------
+    let c3d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        c3dio::C3d::from_bytes(bytes)
+    }))
+    .map_err(|_| e("data", "c3dio panicked while decoding this file".into()))?
+    .map_err(|er| e("data", format!("c3dio: {er:?}")))?;
+    let pts = &c3d.points;
+    if pts.cols() != used && used > 0 {
+        return Err(e(
+            "data",
+            format!("c3dio decoded {} points, expected {used}", pts.cols()),
+        ));
+    }
+    let n_frames = if used > 0 {
+        pts.rows()
+    } else {
+        c3d.analog.rows() / spf.max(1)
+    };
+    if n_frames != frames {
+        return Err(e(
+            "data",
+            format!("decoded {n_frames} frames, the file declares {frames}"),
+        ));
+    }
+    let mut positions = Vec::with_capacity(n_frames * used);
+    let mut residuals = Vec::with_capacity(n_frames * used);
+    for k in 0..n_frames {
+        for j in 0..used {
+            let mp = pts[(k, j)];
+            residuals.push(mp.residual);
+            if mp.residual < 0.0 || mp.point.iter().any(|v| !v.is_finite()) {
+                positions.push([f64::NAN; 3]);
+            } else {
+                positions.push([
+                    mp.point[0] as f64 * ufac,
+                    mp.point[1] as f64 * ufac,
+                    mp.point[2] as f64 * ufac,
+                ]);
+            }
+        }
+    }
+    let markers = MarkerTrial {
+        rate_hz: l.rate as f64,
+        units,
+        labels,
+        first_frame: l.first_frame,
+        n_frames,
+        positions,
+    };
+
+    // ---- analog --------------------------------------------------------------------
+    let mut analog = AnalogData::default();
+    let analog_rate_hz = if analog_used > 0 {
+        c3d.analog.rate as f64
+    } else {
+        0.0
+    };
+    if analog_used > 0 {
+        if c3d.analog.cols() != analog_used || c3d.analog.rows() != n_frames * spf {
+            return Err(e(
+                "data",
+                format!(
+                    "c3dio decoded {} x {} analog values, expected {} x {analog_used}",
+                    c3d.analog.rows(),
+                    c3d.analog.cols(),
+                    n_frames * spf
+                ),
+            ));
+        }
+        let expected_rate = l.rate as f64 * spf as f64;
+        if !(analog_rate_hz > 0.0) || (analog_rate_hz - expected_rate).abs() > 1e-3 * expected_rate
+        {
+            return Err(e(
+                "parameter ANALOG:RATE",
+                format!(
+                    "{analog_rate_hz} Hz, but {spf} samples per frame at {} Hz",
+                    l.rate
+                ),
+            ));
+        }
+        let mut al = strings(&l, "ANALOG", "LABELS", file, true)?;
+        al.resize(analog_used, String::new());
+        for (i, a) in al.iter_mut().enumerate() {
+            if a.is_empty() {
+                *a = format!("channel{}", i + 1);
+            }
+        }
+        let mut au = strings(&l, "ANALOG", "UNITS", file, false)?;
+        au.resize(analog_used, String::new());
+        let mut ad = strings(&l, "ANALOG", "DESCRIPTIONS", file, false)?;
+        ad.resize(analog_used, String::new());
+        let n = c3d.analog.rows();
+        let mut channels = vec![Vec::with_capacity(n); analog_used];
+        for r in 0..n {
+            for (c, ch) in channels.iter_mut().enumerate() {
+                ch.push(c3d.analog[(r, c)]);
+            }
+        }
+        analog = AnalogData {
+            rate_hz: analog_rate_hz,
+            labels: al,
+            units: au,
+            descriptions: ad,
+            channels,
+            n_samples: n,
+        };
+    }
+
+    // ---- force platforms -------------------------------------------------------------
+    let (platforms, skipped, zero) = platforms(&l, file, &analog, units, ufac)?;
+    let manufacturer = ["MANUFACTURER:COMPANY", "MANUFACTURER:SOFTWARE"]
+        .iter()
+        .filter_map(|k| l.byte_strings(k))
+        .flatten()
+        .map(|b| String::from_utf8_lossy(&b).into_owned())
+        .filter(|s| !s.is_empty())
+        .collect::<Vec<_>>()
+        .join(" / ");
+    Ok(C3dTrial {
+        markers,
+        descriptions,
+        residuals,
+        analog_rate_hz,
+        analog,
+        platforms,
+        skipped_platforms: skipped,
+        zero,
+        samples_per_frame: spf,
+        manufacturer,
+    })
+}
+
+type Platforms = (Vec<ForcePlatform>, Vec<(usize, i32)>, [u16; 2]);
+
+fn platforms(
+    l: &Layout,
+    file: &str,
+    analog: &AnalogData,
+    units: Units,
+    ufac: f64,
+) -> Result<Platforms, FormatError> {
+    let e =
+        |p: &str, msg: String| FormatError::c3d(file, format!("parameter FORCE_PLATFORM:{p}"), msg);
+    let used = l.number("FORCE_PLATFORM:USED", true).unwrap_or(0.0) as usize;
+    let zero = l
+        .numbers("FORCE_PLATFORM:ZERO")
+        .map(|v| {
+            [
+                v.first().map_or(0, |&x| x as i64 as u16),
+                v.get(1).map_or(0, |&x| x as i64 as u16),
+            ]
+        })
+        .unwrap_or([0, 0]);
+    if used == 0 {
+        return Ok((Vec::new(), Vec::new(), zero));
+    }
+    let types = l
+        .numbers("FORCE_PLATFORM:TYPE")
+        .ok_or_else(|| e("TYPE", "missing".into()))?;
+    let corners = l
+        .numbers("FORCE_PLATFORM:CORNERS")
+        .ok_or_else(|| e("CORNERS", "missing".into()))?;
+    let origins = l
+        .numbers("FORCE_PLATFORM:ORIGIN")
+        .ok_or_else(|| e("ORIGIN", "missing".into()))?;
+    let chan_p = l
+        .get("FORCE_PLATFORM:CHANNEL")
+        .ok_or_else(|| e("CHANNEL", "missing".into()))?;
+    let chans = l.numbers("FORCE_PLATFORM:CHANNEL").unwrap_or_default();
+    let per = chan_p.dims.first().copied().unwrap_or(0);
+    if types.len() < used
+        || corners.len() < 12 * used
+        || origins.len() < 3 * used
+        || per < 6
+        || chans.len() < per * used
+    {
+        return Err(e(
+            "USED",
+            format!(
+                "{used} platforms but TYPE has {}, CORNERS {}, ORIGIN {}, CHANNEL {} values",
+                types.len(),
+                corners.len(),
+                origins.len(),
+                chans.len()
+            ),
+        ));
+    }
+    let cal = l.numbers("FORCE_PLATFORM:CAL_MATRIX");
+    let cal_dims = l
+        .get("FORCE_PLATFORM:CAL_MATRIX")
+        .map(|p| p.dims.clone())
+        .unwrap_or_default();
+    // Moment unit: from the Mx channel's ANALOG:UNITS if it names one, else force x length.
+    let length_to_m = units.to_metres() * ufac;
+    let mut out = Vec::new();
+    let mut skipped = Vec::new();
+    for k in 0..used {
+        let t = types[k] as i32;
+        if t != 2 && t != 4 {
+            skipped.push((k + 1, t));
+            continue;
+        }
+        let mut c = [[0.0; 3]; 4];
+        for (i, corner) in c.iter_mut().enumerate() {
+            for a in 0..3 {
+                corner[a] = corners[12 * k + 3 * i + a] * ufac;
+            }
+        }
+        let origin = [
+            origins[3 * k] * ufac,
+            origins[3 * k + 1] * ufac,
+            origins[3 * k + 2] * ufac,
+        ];
+        let mut channels = [0usize; 6];
+        for (j, ch) in channels.iter_mut().enumerate() {
+            let v = chans[per * k + j] as i64;
+            if v < 1 || v as usize > analog.channels.len() {
+                return Err(e(
+                    "CHANNEL",
+                    format!(
+                        "platform {}: channel {v} is not one of the {} analog channels",
+                        k + 1,
+                        analog.channels.len()
+                    ),
+                ));
+            }
+            *ch = v as usize - 1;
+        }
+        let cal_matrix = if t == 4 {
+            let stride =
+                cal_dims.first().copied().unwrap_or(0) * cal_dims.get(1).copied().unwrap_or(0);
+            match &cal {
+                Some(v) if v.is_empty() => Some(identity6()),
+                Some(v)
+                    if cal_dims.len() >= 2
+                        && cal_dims[0] >= 6
+                        && cal_dims[1] >= 6
+                        && v.len() >= stride * (k + 1) =>
+                {
+                    let mut m = [[0.0; 6]; 6];
+                    let d0 = cal_dims[0];
+                    for (i, row) in m.iter_mut().enumerate() {
+                        for (j, x) in row.iter_mut().enumerate() {
+                            // first dimension varies fastest: element (i, j) at i + d0 * j
+                            *x = v[stride * k + d0 * j + i];
+                        }
+                    }
+                    Some(m)
+                }
+                _ => {
+                    return Err(e(
+                        "CAL_MATRIX",
+                        format!(
+                            "platform {} is TYPE 4 but has no 6x6 calibration matrix",
+                            k + 1
+                        ),
+                    ))
+                }
+            }
+        } else {
+            None
+        };
+        let mu = analog
+            .units
+            .get(channels[3])
+            .map(|s| s.to_ascii_lowercase().replace([' ', '.', '*', '·'], ""))
+            .unwrap_or_default();
+        let moment_to_nm = match mu.as_str() {
+            "nmm" => 1e-3,
+            "nm" => 1.0,
+            _ => length_to_m,
+        };
+        out.push(ForcePlatform {
+            kind: t as u16,
+            corners: c,
+            origin,
+            channels,
+            cal_matrix,
+            length_to_m,
+            moment_to_nm,
+        });
+    }
+    Ok((out, skipped, zero))
+}
+
+fn identity6() -> [[f64; 6]; 6] {
+    let mut m = [[0.0; 6]; 6];
+    for (i, row) in m.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    m
+}
+
+/// The platforms in OpenSim's external-loads convention at the analog rate, default options
+/// (see [`to_forces_table_with`]).
+pub fn to_forces_table(trial: &C3dTrial) -> Table {
+    to_forces_table_with(trial, &PlatformOptions::default())
+}
+
+/// The platforms in OpenSim's external-loads convention at the analog rate: `time`, then per
+/// platform k (1-based) `fp<k>_vx _vy _vz` (N), `fp<k>_px _py _pz` (COP, m) and
+/// `fp<k>_torque_x _y _z` (free moment, N·m), laboratory frame. Samples where the plate is
+/// unloaded (|Fz| below `opts.threshold_n`) are written as zero force, COP and torque, as
+/// OpenSim expects. Time starts at [`MarkerTrial::time`]`(0)`.
+pub fn to_forces_table_with(trial: &C3dTrial, opts: &PlatformOptions) -> Table {
+    let n = trial.analog.n_samples;
+    let t0 = trial.markers.time(0);
+    let rate = trial.analog_rate_hz;
+    let mut t = Table {
+        labels: vec!["time".into()],
+        columns: vec![(0..n).map(|i| t0 + i as f64 / rate).collect()],
+        header: Vec::new(),
+        in_degrees: Some(false),
+    };
+    for k in 0..trial.platforms.len() {
+        let Some(d) = trial.platform_data(k, opts) else {
+            continue;
+        };
+        let p = k + 1;
+        let mut cols: Vec<(String, Vec<f64>)> = Vec::new();
+        for (name, src) in [("vx", 0), ("vy", 1), ("vz", 2)] {
+            cols.push((
+                format!("fp{p}_{name}"),
+                (0..n)
+                    .map(|i| if d.loaded[i] { d.force[i][src] } else { 0.0 })
+                    .collect(),
+            ));
+        }
+        for (name, src) in [("px", 0), ("py", 1), ("pz", 2)] {
+            cols.push((
+                format!("fp{p}_{name}"),
+                (0..n)
+                    .map(|i| if d.loaded[i] { d.cop[i][src] } else { 0.0 })
+                    .collect(),
+            ));
+        }
+        for (name, src) in [("x", 0), ("y", 1), ("z", 2)] {
+            cols.push((
+                format!("fp{p}_torque_{name}"),
+                (0..n)
+                    .map(|i| {
+                        if d.loaded[i] {
+                            d.free_moment[i][src]
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect(),
+            ));
+        }
+        for (l, c) in cols {
+            t.labels.push(l);
+            t.columns.push(c);
+        }
+    }
+    t
+}

@@ -1,0 +1,338 @@
+//! TRC marker files (OpenSim 4 dialect): [`read`], [`parse`], [`write`].
+//!
+//! Layout (tab separated):
+//!
+//! ```text
+//! PathFileType  4  (X/Y/Z)  <file name>
+//! DataRate CameraRate NumFrames NumMarkers Units OrigDataRate OrigDataStartFrame OrigNumFrames
+//! 60.00    60.00      151       41         mm    60.00        1                  151
+//! Frame#  Time  M1 <tab><tab> M2 ...
+//!               X1 Y1 Z1 X2 Y2 Z2 ...
+//! <blank line, optional>
+//! 1  0.000  x y z  x y z ...
+//! ```
+//!
+//! The `Time` column is ignored (writers round it); time is rebuilt from `Frame#` and
+//! `DataRate` (see [`MarkerTrial::time`]). A gap is an empty field or `NaN`; rows that end
+//! early (trailing empty fields stripped by an editor) are padded with gaps. Units `mm`,
+//! `m` (and `cm`, converted to mm) are taken from the header. The number of data rows must
+//! equal `NumFrames`, so a truncated file is an error.
+
+use crate::{FormatError, MarkerTrial, Units};
+use std::path::Path;
+
+/// Reads a TRC file.
+pub fn read(path: impl AsRef<Path>) -> Result<MarkerTrial, FormatError> {
+    let path = path.as_ref();
+    let text = crate::error::read_text(path)?;
+    parse(&text, &path.display().to_string())
+}
+
+fn split_fields(line: &str) -> Vec<&str> {
+    let line = line.trim_end_matches(['\r', '\n']);
+    if line.contains('\t') {
+        line.split('\t').map(str::trim).collect()
+    } else {
+        line.split_whitespace().collect()
+    }
+}
+
+/// Parses TRC text; `source` names it in errors.
+pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let need = |i: usize, what: &str| -> Result<&str, FormatError> {
+        lines.get(i).copied().ok_or_else(|| {
+            FormatError::text(source, i + 1, format!("file ends before the {what} line"))
+        })
+    };
+    let l1 = need(0, "PathFileType")?;
+    if !l1.trim_start().starts_with("PathFileType") {
+        return Err(FormatError::text(
+            source,
+            1,
+            "not a TRC file: the first line does not start with PathFileType",
+        ));
+    }
+    let keys = split_fields(need(1, "header keys")?);
+    let vals = split_fields(need(2, "header values")?);
+    let get = |key: &str| -> Option<&str> {
+        keys.iter()
+            .position(|k| k.eq_ignore_ascii_case(key))
+            .and_then(|i| vals.get(i).copied())
+            .filter(|v| !v.is_empty())
+    };
+    let num = |key: &str| -> Result<f64, FormatError> {
+        let v = get(key).ok_or_else(|| {
+            FormatError::text_col(source, 3, key, "missing header value".to_string())
+        })?;
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| FormatError::text_col(source, 3, key, format!("`{v}` is not a number")))
+    };
+    let rate_hz = num("DataRate")?;
+    if rate_hz <= 0.0 {
+        return Err(FormatError::text_col(
+            source,
+            3,
+            "DataRate",
+            format!("rate {rate_hz} is not positive"),
+        ));
+    }
+    let count = |key: &str| -> Result<usize, FormatError> {
+        let v = num(key)?;
+        if v < 0.0 || v.fract() != 0.0 || v > 1e9 {
+            return Err(FormatError::text_col(
+                source,
+                3,
+                key,
+                format!("`{v}` is not a count"),
+            ));
+        }
+        Ok(v as usize)
+    };
+    let n_frames = count("NumFrames")?;
+    let n_markers = count("NumMarkers")?;
+    let units_str = get("Units")
+        .ok_or_else(|| FormatError::text_col(source, 3, "Units", "missing header value"))?;
+    let (units, factor) = Units::parse_with_factor(units_str).ok_or_else(|| {
+        FormatError::text_col(
+            source,
+            3,
+            "Units",
+            format!("unknown length unit `{units_str}` (mm, cm or m expected)"),
+        )
+    })?;
+
+    let l4 = need(3, "Frame#/Time/marker names")?;
+    let f4 = split_fields(l4);
+    if f4.len() < 2 || !f4[0].eq_ignore_ascii_case("Frame#") || !f4[1].eq_ignore_ascii_case("Time")
+    {
+        return Err(FormatError::text(
+            source,
+            4,
+            "expected `Frame#` and `Time` then the marker names",
+        ));
+    }
+    let labels: Vec<String> = f4[2..]
+        .iter()
+        .filter(|s| !s.is_empty())
+        .map(|s| s.to_string())
+        .collect();
+    if labels.len() != n_markers {
+        return Err(FormatError::text(
+            source,
+            4,
+            format!("{} marker names but NumMarkers = {n_markers}", labels.len()),
+        ));
+    }
+    need(4, "X1 Y1 Z1")?;
+
+    // Data rows: everything after line 5 that is not blank.
+    let mut positions: Vec<[f64; 3]> = Vec::with_capacity(n_frames.min(1 << 20) * n_markers);
+    let mut first_frame = None;
+    let mut prev_frame: Option<usize> = None;
+    let mut rows = 0usize;
+    for (i, line) in lines.iter().enumerate().skip(5) {
+        let lineno = i + 1;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line
+            .trim_end_matches('\r')
+            .split('\t')
+            .map(str::trim)
+            .collect();
+        let fields = if fields.len() == 1 {
+            line.split_whitespace().collect()
+        } else {
+            fields
+        };
+        if rows >= n_frames {
+            return Err(FormatError::text(
+                source,
+                lineno,
+                format!("more data rows than NumFrames = {n_frames}"),
+            ));
+        }
+        if fields.len() > 2 + 3 * n_markers {
+            // Allow trailing empty fields only.
+            if fields[2 + 3 * n_markers..].iter().any(|f| !f.is_empty()) {
+                return Err(FormatError::text(
+                    source,
+                    lineno,
+                    format!(
+                        "{} fields, expected {} (Frame#, Time, 3 x {n_markers} markers)",
+                        fields.len(),
+                        2 + 3 * n_markers
+                    ),
+                ));
+            }
+        }
+        let fr = fields[0];
+        let frame: usize = fr
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v >= 0.0 && v.fract() == 0.0 && *v < 1e12)
+            .map(|v| v as usize)
+            .ok_or_else(|| {
+                FormatError::text_col(
+                    source,
+                    lineno,
+                    "Frame#",
+                    format!("`{fr}` is not a frame number"),
+                )
+            })?;
+        if let Some(p) = prev_frame {
+            if frame != p + 1 {
+                return Err(FormatError::text_col(
+                    source,
+                    lineno,
+                    "Frame#",
+                    format!("frame numbers jump from {p} to {frame}"),
+                ));
+            }
+        } else {
+            first_frame = Some(frame);
+        }
+        prev_frame = Some(frame);
+        if fields.len() < 2 {
+            return Err(FormatError::text_col(source, lineno, "Time", "missing"));
+        }
+        for (m, label) in labels.iter().enumerate() {
+            let mut p = [f64::NAN; 3];
+            for (c, axis) in ["X", "Y", "Z"].iter().enumerate() {
+                let f = fields.get(2 + 3 * m + c).copied().unwrap_or("");
+                if f.is_empty() {
+                    continue;
+                }
+                let v: f64 = f.parse().map_err(|_| {
+                    FormatError::text_col(
+                        source,
+                        lineno,
+                        format!("{label} {axis}"),
+                        format!("`{f}` is not a number"),
+                    )
+                })?;
+                if v.is_infinite() {
+                    return Err(FormatError::text_col(
+                        source,
+                        lineno,
+                        format!("{label} {axis}"),
+                        "infinite coordinate",
+                    ));
+                }
+                p[c] = v * factor;
+            }
+            // A marker is either present or not: a partly empty triplet is a gap.
+            if p.iter().any(|v| v.is_nan()) {
+                p = [f64::NAN; 3];
+            }
+            positions.push(p);
+        }
+        rows += 1;
+    }
+    if rows != n_frames {
+        return Err(FormatError::text(
+            source,
+            lines.len().max(1),
+            format!("{rows} data rows but NumFrames = {n_frames} (truncated file?)"),
+        ));
+    }
+    Ok(MarkerTrial {
+        rate_hz,
+        units,
+        labels,
+        first_frame: first_frame.unwrap_or(1),
+        n_frames,
+        positions,
+    })
+}
+
+/// Writes `trial` as an OpenSim 4 TRC file (atomically; see [`crate::write_atomic`]).
+/// Coordinates are written in the shortest form that reads back to the same `f64`; gaps as
+/// empty fields; `Time` with 6 decimals from [`MarkerTrial::time`].
+pub fn write(path: impl AsRef<Path>, trial: &MarkerTrial) -> Result<(), FormatError> {
+    let path = path.as_ref();
+    let name = path
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let text = to_string(trial, &name)?;
+    crate::write_atomic(path, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|e| FormatError::io(path, "cannot write", e))
+    })
+}
+
+/// The TRC text of `trial`; `name` goes on the first line.
+pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
+    trial.check(name)?;
+    for l in &trial.labels {
+        if l.is_empty() || l.contains(['\t', '\n', '\r']) || l.trim() != l {
+            return Err(FormatError::invalid(
+                name,
+                format!("marker name `{l}` cannot be written to TRC (empty, blank-padded or has a tab/newline)"),
+            ));
+        }
+    }
+    for p in &trial.positions {
+        if p.iter().any(|v| v.is_infinite()) {
+            return Err(FormatError::invalid(name, "infinite coordinate"));
+        }
+    }
+    let m = trial.labels.len();
+    let n = trial.n_frames;
+    let mut s = String::with_capacity(64 + n * (m * 3 * 12 + 16));
+    use std::fmt::Write as _;
+    let r = fmt_num(trial.rate_hz);
+    let _ = writeln!(s, "PathFileType\t4\t(X/Y/Z)\t{name}");
+    let _ = writeln!(
+        s,
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames"
+    );
+    let _ = writeln!(
+        s,
+        "{r}\t{r}\t{n}\t{m}\t{}\t{r}\t{}\t{n}",
+        trial.units.as_str(),
+        trial.first_frame
+    );
+    s.push_str("Frame#\tTime");
+    for l in &trial.labels {
+        let _ = write!(s, "\t{l}\t\t");
+    }
+    s.push('\n');
+    s.push_str("\t");
+    for j in 1..=m {
+        let _ = write!(s, "\tX{j}\tY{j}\tZ{j}");
+    }
+    s.push_str("\n\n");
+    for k in 0..n {
+        let _ = write!(s, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
+        for j in 0..m {
+            let p = trial.get(k, j);
+            if p.iter().any(|v| v.is_nan()) {
+                s.push_str("\t\t\t");
+            } else {
+                let _ = write!(
+                    s,
+                    "\t{}\t{}\t{}",
+                    fmt_num(p[0]),
+                    fmt_num(p[1]),
+                    fmt_num(p[2])
+                );
+            }
+        }
+        s.push('\n');
+    }
+    Ok(s)
+}
+
+/// Shortest representation that parses back to the same value (`-0` written as `0`).
+pub(crate) fn fmt_num(v: f64) -> String {
+    if v == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{v}")
+    }
+}
