@@ -1,1 +1,53 @@
-//! Skeleton: this crate is being written (see the open issues). It exports nothing yet.
+//! # synth — exact reference motions and seeded marker noise
+//!
+//! Builds the benchmark data of `shared/bench/four_dof/SPEC.md` (and other motions of any
+//! tree of revolute joints) from closed-form joint angles, so that the rest of kinecon can
+//! be tested against exact kinematics:
+//!
+//! * **Joint angles** ([`Motion`]): q_k(t) = Δ_k s(t/T) + a_k sin(2π f_k t) with the quintic
+//!   ramp s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (s(0) = 0, s(1) = 1, s′ = s″ = 0 at both ends) and T the
+//!   trial duration; exactly
+//!   q̇_k = Δ_k s′(τ)/T + a_k ω_k cos ω_k t, q̈_k = Δ_k s″(τ)/T² − a_k ω_k² sin ω_k t,
+//!   ω_k = 2π f_k, s′ = 30τ²(1 − τ)², s″ = 60τ(1 − 3τ + 2τ²). Sampled at t = k/rate,
+//!   k = 0 … ⌊T·rate⌋. `Motion::default()` is the SPEC public case (100 Hz, 2 s,
+//!   Δ = (90°, 45°, −60°, 30°), a = (10°, 15°, 20°, 20°), f = (0.8, 1.1, 1.7, 1.9) Hz); a small
+//!   JSON file (every field optional) gives other motions.
+//! * **Kinematic recursion** ([`ChainKinematics`]), parents before children, from the
+//!   model's joint tree, axes and reference configuration (all angles zero):
+//!   R_c = R_p Rot(â_ref, q_k), â(t) = R_p â_ref (the axis is fixed in both bodies),
+//!   ω_c = ω_p + q̇_k â, α_c = α_p + q̈_k â + ω_p × q̇_k â. The joint point o moves with the
+//!   parent; a body point is x = o + R (x_ref − o_ref), ẋ = ȯ + ω × d,
+//!   ẍ = ö + α × d + ω × (ω × d) (d = x − o), and u, v are rotated likewise without o.
+//!   Natural coordinates, velocities and accelerations come out in the layout of
+//!   [`natcoord::natural_csv_header`].
+//! * **Markers** by the model's marker map, the **applied force** (SPEC: F(t) =
+//!   (3 sin 2π·1.2t, 2 cos 2π·0.7t, −5) N at the true `TIP` marker), and seeded Gaussian
+//!   **noise** ([`add_noise`], same seed → same data).
+//!
+//! ```
+//! let model = synth::four_dof_model()?;
+//! let reference = synth::generate(&model, &synth::Motion::default())?;
+//! assert_eq!(reference.natural.n_frames(), 201);
+//! assert_eq!(reference.natural.q[0].len(), 48);
+//! let noisy = synth::add_noise(&reference.markers, 0.003, 20261212)?;
+//! assert_eq!(noisy.len(), 201);
+//! # Ok::<(), synth::SynthError>(())
+//! ```
+
+pub mod error;
+pub mod kinematics;
+pub mod motion;
+pub mod noise;
+pub mod reference;
+
+pub use error::SynthError;
+pub use kinematics::{
+    axis_angle, check_joint_count, joint_trajectory, natural_from_joints, natural_row,
+    natural_trajectory, ChainKinematics, NaturalState, Trajectory,
+};
+pub use motion::{quintic_ramp, ForceComponent, JointState, Motion, TipForce, MAX_FRAMES};
+pub use noise::add_noise;
+pub use reference::{
+    applied_force, four_dof_model, generate, marker_trajectories, AppliedForce, Reference,
+    FOUR_DOF_MODEL_JSON,
+};

@@ -1,0 +1,43 @@
+//! Errors of the synthesis layer.
+
+use std::path::PathBuf;
+
+/// Errors when reading a motion, building the kinematics or generating data.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    /// The motion description is not usable (message says why).
+    #[error("invalid motion: {0}")]
+    InvalidMotion(String),
+    /// A motion file could not be read.
+    #[error("cannot read motion file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A motion file is malformed JSON or does not fit the schema.
+    #[error("{file}: line {line}, column {column}: {message}")]
+    Json {
+        /// File name (or `<string>`).
+        file: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What serde said.
+        message: String,
+    },
+    /// The model cannot be driven by joint angles (not a tree of revolute joints from ground).
+    #[error("unsupported model for synthesis: {0}")]
+    UnsupportedModel(String),
+    /// The model could not be built.
+    #[error(transparent)]
+    Model(#[from] natcoord::ModelError),
+    /// Slices of the wrong length were passed.
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    /// The noise level is negative or not finite.
+    #[error("invalid noise standard deviation {0} (must be finite and ≥ 0)")]
+    InvalidNoise(f64),
+}
