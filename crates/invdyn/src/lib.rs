@@ -1,1 +1,530 @@
-//! Skeleton: this crate is being written (see the open issues). It exports nothing yet.
+//! # invdyn — inverse dynamics in natural coordinates
+//!
+//! From consistent positions, velocities and accelerations plus external forces to the
+//! reaction force in each joint and the torque that drives it. Equation numbers refer to
+//! `docs/METHOD.md`.
+//!
+//! The equations of motion with the constant natural-coordinate mass matrix have no
+//! velocity-dependent inertia terms (eq. 23):
+//!
+//! M q̈ + C_qᵀ λ = Q_e   (Q_e: gravity, external point forces, free moments)
+//!
+//! **Physical formulation** (default, eq. 24): one driver row per rotational degree of
+//! freedom of each joint (a unit couple about the revolute axis, or about x, y, z for a
+//! spherical joint; `natcoord::Model::driver_rows`) makes the Jacobian square,
+//!
+//! [C_q; G]ᵀ [λ; μ] = Q_e − M q̈,
+//!
+//! and every multiplier has a meaning: with the point equations written as
+//! r_parent − r_child = 0, the reaction force the parent exerts on the child through the
+//! joint is F = λ_point (eq. 25); the driving torque about the joint axis is τ = −μ (eq. 26);
+//! the reaction moment is the moment, about the joint centre, of the child's share of the
+//! axis equations' constraint force −C_qᵀλ (eq. 27).
+//!
+//! **The paper's null-space formulation** (eqs. 28–32): with B an orthonormal basis of the
+//! null space of C_q (from the SVD or from the QR decomposition of C_qᵀ),
+//! M q̈ + C_qᵀλ + B λ_f = Q_e splits Q_e − M q̈ into F_c = C_qᵀλ (row space of C_q) and
+//! F_f = B λ_f, λ_f = Bᵀ(Q_e − M q̈) (null space). The joint torques follow from projecting
+//! F_f onto the drivers, Bᵀ Gᵀ μ = λ_f (eq. 32), and equal the physical ones; the λ of this
+//! split are *not* the physical reactions, because the minimal-norm split puts part of the
+//! driving couples Gᵀμ into the row space of C_q (docs/METHOD.md §5 gives the measured
+//! difference on the benchmark).
+//!
+//! External forces come as [`ExternalForceSeries`] (OpenSim's external-loads convention:
+//! force, point of application in the global frame, optional free moment) resampled to the
+//! kinematics' time base by linear interpolation (zero outside the series' time span).
+
+mod dense;
+mod forces;
+mod nullspace;
+
+pub use forces::{AppliedLoad, ExternalForceSeries};
+pub use nullspace::{null_space_basis, NullSpaceMethod};
+
+use natcoord::{Constraints, JointKind, Model, NB};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Errors of the inverse-dynamics layer.
+#[derive(Debug, thiserror::Error)]
+pub enum InvDynError {
+    /// The physical formulation needs as many constraint + driver rows as coordinates.
+    #[error("model {model}: {rows} constraint and driver rows for {coords} coordinates; the physical formulation needs a square system (redundant or missing constraints?)")]
+    NotSquare {
+        /// Model name.
+        model: String,
+        /// Constraint + driver rows.
+        rows: usize,
+        /// Coordinates.
+        coords: usize,
+    },
+    /// Array lengths do not match the model.
+    #[error("{what}: expected {expected} values, got {got}")]
+    Shape {
+        /// Which array.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Actual length.
+        got: usize,
+    },
+    /// Settings out of range.
+    #[error("invalid inverse-dynamics settings: {0}")]
+    Settings(String),
+}
+
+/// Which formulation to solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulation {
+    /// Square system with joint drivers: physical reactions and torques (eq. 24).
+    Physical,
+    /// The paper's split with a null-space basis (eqs. 28–32).
+    NullSpace,
+}
+
+/// Settings of the inverse dynamics.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct InvDynSettings {
+    /// Formulation (default physical).
+    pub formulation: Formulation,
+    /// How B is computed in the null-space formulation (default SVD).
+    pub null_space: NullSpaceMethod,
+    /// Relative pivot (physical) / singular-value (null-space) tolerance below which a frame
+    /// is reported singular (default 1e-12).
+    pub singular_tolerance: f64,
+}
+
+impl Default for InvDynSettings {
+    fn default() -> Self {
+        InvDynSettings {
+            formulation: Formulation::Physical,
+            null_space: NullSpaceMethod::Svd,
+            singular_tolerance: 1e-12,
+        }
+    }
+}
+
+impl InvDynSettings {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), InvDynError> {
+        if !(self.singular_tolerance > 0.0 && self.singular_tolerance < 1e-2) {
+            return Err(InvDynError::Settings(format!(
+                "singular_tolerance must be in (0, 1e-2), got {}",
+                self.singular_tolerance
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Status of one frame's solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DynStatus {
+    /// Solved.
+    #[default]
+    Solved,
+    /// The (constraint + driver) Jacobian is numerically singular in this frame.
+    Singular,
+    /// The input had NaN or infinite values; outputs are NaN.
+    NonFinite,
+}
+
+/// Loads of one joint in one frame (global frame, SI units).
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
+pub struct JointLoads {
+    /// Reaction force the parent exerts on the child through the joint, N.
+    pub force: [f64; 3],
+    /// Reaction moment (from the axis equations) the parent exerts on the child about the
+    /// joint centre, N·m (zero for a spherical joint).
+    pub moment: [f64; 3],
+    /// Driving torque: revolute `[τ, 0, 0]` about the joint axis (right-hand rule);
+    /// spherical: the three global components of the driving moment, N·m.
+    pub torque: [f64; 3],
+}
+
+/// Per-frame residuals: how well the equations of motion and the kinematic constraints hold.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
+pub struct FrameResiduals {
+    /// max |M q̈ + C_qᵀλ + Gᵀμ − Q_e| (or with B λ_f for the null-space formulation).
+    pub equations_of_motion: f64,
+    /// max |C(q)|.
+    pub position: f64,
+    /// max |C_q q̇|.
+    pub velocity: f64,
+    /// max |C_q q̈ − Q_d|.
+    pub acceleration: f64,
+}
+
+/// The inverse dynamics of one frame.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct FrameDynamics {
+    /// Per joint, in model order.
+    pub joints: Vec<JointLoads>,
+    /// The multipliers λ of the constraint rows (model order).
+    #[serde(skip)]
+    pub lambda: Vec<f64>,
+    /// Residuals.
+    pub residuals: FrameResiduals,
+    /// Status.
+    pub status: DynStatus,
+}
+
+/// Buffers for one thread.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    n: usize,
+    m: usize,
+    nd: usize,
+    jac: Vec<f64>,
+    drv: Vec<f64>,
+    a: Vec<f64>,
+    piv: Vec<usize>,
+    rhs: Vec<f64>,
+    tmp: Vec<f64>,
+    qe: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers sized for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.n_coords();
+        let m = model.n_constraints();
+        let nd = model.n_drivers();
+        let k = m + nd;
+        Workspace {
+            n,
+            m,
+            nd,
+            jac: vec![0.0; m * n],
+            drv: vec![0.0; nd * n],
+            a: vec![0.0; k.max(n) * n],
+            piv: vec![0; n],
+            rhs: vec![0.0; n],
+            tmp: vec![0.0; n.max(k)],
+            qe: vec![0.0; n],
+            c: vec![0.0; m],
+        }
+    }
+}
+
+/// Q_e of one frame: gravity plus the applied loads (eq. 13–15), into `out`.
+pub fn generalised_forces(
+    model: &Model,
+    q: &[f64],
+    loads: &[AppliedLoad],
+    out: &mut [f64],
+) -> bool {
+    out.fill(0.0);
+    model.add_gravity(out);
+    let mut ok = true;
+    for l in loads {
+        if l.force
+            .iter()
+            .chain(&l.point)
+            .chain(&l.torque)
+            .any(|x| !x.is_finite())
+        {
+            ok = false;
+            continue;
+        }
+        if l.force != [0.0; 3] {
+            ok &= model.add_point_force(q, l.body, &l.point, &l.force, out);
+        }
+        if l.torque != [0.0; 3] {
+            ok &= model.add_couple(q, l.body, &l.torque, out);
+        }
+    }
+    ok
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Checks that the model's physical system is square.
+pub fn check_square(model: &Model) -> Result<(), InvDynError> {
+    let rows = model.n_constraints() + model.n_drivers();
+    if rows != model.n_coords() {
+        return Err(InvDynError::NotSquare {
+            model: model.name.clone(),
+            rows,
+            coords: model.n_coords(),
+        });
+    }
+    Ok(())
+}
+
+/// Inverse dynamics of one frame (eq. 24–27, or eqs. 28–32 with
+/// [`Formulation::NullSpace`]). `q`, `qd`, `qdd` have n entries.
+pub fn inverse_dynamics_frame(
+    model: &Model,
+    settings: &InvDynSettings,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    loads: &[AppliedLoad],
+    ws: &mut Workspace,
+    out: &mut FrameDynamics,
+) {
+    let (n, m, nd) = (ws.n, ws.m, ws.nd);
+    out.joints.resize(model.joints.len(), JointLoads::default());
+    out.lambda.resize(m, 0.0);
+    let nan3 = [f64::NAN; 3];
+    let fail = |out: &mut FrameDynamics, s: DynStatus| {
+        for j in &mut out.joints {
+            *j = JointLoads {
+                force: nan3,
+                moment: nan3,
+                torque: nan3,
+            };
+        }
+        out.lambda.fill(f64::NAN);
+        out.status = s;
+    };
+    if q.iter().chain(qd).chain(qdd).any(|x| !x.is_finite()) {
+        out.residuals = FrameResiduals {
+            equations_of_motion: f64::NAN,
+            position: f64::NAN,
+            velocity: f64::NAN,
+            acceleration: f64::NAN,
+        };
+        fail(out, DynStatus::NonFinite);
+        return;
+    }
+    // Kinematic residuals.
+    model.eval(q, &mut ws.c);
+    let pos = max_abs(&ws.c);
+    model.jacobian(q, &mut ws.jac);
+    model.qd_rhs(q, qd, &mut ws.c);
+    let (mut vel, mut acc) = (0.0f64, 0.0f64);
+    for r in 0..m {
+        let row = &ws.jac[r * n..(r + 1) * n];
+        let v: f64 = row.iter().zip(qd).map(|(a, b)| a * b).sum();
+        let a: f64 = row.iter().zip(qdd).map(|(a, b)| a * b).sum();
+        vel = vel.max(v.abs());
+        acc = acc.max((a - ws.c[r]).abs());
+    }
+    // rhs = Q_e − M q̈
+    let forces_ok = generalised_forces(model, q, loads, &mut ws.qe);
+    model.mass_mul(qdd, &mut ws.tmp[..n]);
+    for i in 0..n {
+        ws.rhs[i] = ws.qe[i] - ws.tmp[i];
+    }
+    let drivers_ok = model.driver_rows(q, &mut ws.drv);
+    if !forces_ok || !drivers_ok {
+        out.residuals = FrameResiduals {
+            equations_of_motion: f64::NAN,
+            position: pos,
+            velocity: vel,
+            acceleration: acc,
+        };
+        fail(out, DynStatus::Singular);
+        return;
+    }
+    let mut mu = [0.0f64; 64];
+    let mu = &mut mu[..nd.min(64)];
+    let ok = match settings.formulation {
+        Formulation::Physical => {
+            // Aᵀ with A = [C_q; G] (n × n): At[i][r] = A[r][i]
+            for r in 0..m {
+                for i in 0..n {
+                    ws.a[i * n + r] = ws.jac[r * n + i];
+                }
+            }
+            for d in 0..nd {
+                for i in 0..n {
+                    ws.a[i * n + m + d] = ws.drv[d * n + i];
+                }
+            }
+            if dense::lu_factor(&mut ws.a, n, &mut ws.piv, settings.singular_tolerance) {
+                ws.tmp[..n].copy_from_slice(&ws.rhs);
+                dense::lu_solve(&ws.a, n, &ws.piv, &mut ws.tmp[..n]);
+                out.lambda.copy_from_slice(&ws.tmp[..m]);
+                mu.copy_from_slice(&ws.tmp[m..m + nd]);
+                true
+            } else {
+                false
+            }
+        }
+        Formulation::NullSpace => nullspace::solve(
+            settings,
+            n,
+            m,
+            nd,
+            &ws.jac,
+            &ws.drv,
+            &ws.rhs,
+            &mut out.lambda,
+            mu,
+            &mut ws.qe,
+        ),
+    };
+    if !ok {
+        out.residuals = FrameResiduals {
+            equations_of_motion: f64::NAN,
+            position: pos,
+            velocity: vel,
+            acceleration: acc,
+        };
+        fail(out, DynStatus::Singular);
+        return;
+    }
+    // Residual of the equations of motion with the multipliers found:
+    // r = Q_e − M q̈ − C_qᵀλ − Gᵀμ (physical), r = Q_e − M q̈ − C_qᵀλ − B λ_f (null space;
+    // `ws.qe` then holds F_f = B λ_f).
+    let mut eom = 0.0f64;
+    for i in 0..n {
+        let mut s = ws.rhs[i];
+        for r in 0..m {
+            s -= ws.jac[r * n + i] * out.lambda[r];
+        }
+        if settings.formulation == Formulation::Physical {
+            for d in 0..nd {
+                s -= ws.drv[d * n + i] * mu[d];
+            }
+        } else {
+            s -= ws.qe[i];
+        }
+        eom = eom.max(s.abs());
+    }
+    out.residuals = FrameResiduals {
+        equations_of_motion: eom,
+        position: pos,
+        velocity: vel,
+        acceleration: acc,
+    };
+    // Joint loads (eq. 25–27).
+    for (j, joint) in model.joints.iter().enumerate() {
+        let jl = &mut out.joints[j];
+        for d in 0..3 {
+            jl.force[d] = out.lambda[joint.point_rows[d]];
+        }
+        let c = joint.child;
+        let qc = &q[NB * c..NB * c + NB];
+        let mut gf = [0.0; 12];
+        for &r in &joint.axis_rows {
+            for k in 0..12 {
+                gf[k] -= ws.jac[r * n + NB * c + k] * out.lambda[r];
+            }
+        }
+        let p = joint.point_child.eval(q);
+        let (_, mom) = natcoord::body::resultant(qc, &gf, &p);
+        jl.moment = mom;
+        match joint.kind {
+            JointKind::Revolute => jl.torque = [-mu[joint.driver_offset], 0.0, 0.0],
+            JointKind::Spherical => {
+                for d in 0..3 {
+                    jl.torque[d] = -mu[joint.driver_offset + d];
+                }
+            }
+        }
+    }
+    out.status = DynStatus::Solved;
+}
+
+/// The inverse dynamics of a whole trial.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct TrialDynamics {
+    /// One entry per frame.
+    pub frames: Vec<FrameDynamics>,
+}
+
+/// Inverse dynamics of every frame, in parallel (rayon), each thread with its own
+/// [`Workspace`]. `q`, `qd`, `qdd` are frames × n (row-major); `loads[k]` are the applied
+/// loads of frame k (may be empty, or shorter than the trial: missing frames have none).
+pub fn inverse_dynamics(
+    model: &Model,
+    settings: &InvDynSettings,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    loads: &[Vec<AppliedLoad>],
+) -> Result<TrialDynamics, InvDynError> {
+    settings.validate()?;
+    if settings.formulation == Formulation::Physical {
+        check_square(model)?;
+    }
+    let n = model.n_coords();
+    if q.len() % n != 0 {
+        return Err(InvDynError::Shape {
+            what: "q",
+            expected: n * (q.len() / n + 1),
+            got: q.len(),
+        });
+    }
+    let frames = q.len() / n;
+    for (what, v) in [("qd", qd), ("qdd", qdd)] {
+        if v.len() != q.len() {
+            return Err(InvDynError::Shape {
+                what,
+                expected: q.len(),
+                got: v.len(),
+            });
+        }
+    }
+    let mut out = vec![FrameDynamics::default(); frames];
+    out.par_iter_mut().enumerate().for_each_init(
+        || Workspace::new(model),
+        |ws, (k, fd)| {
+            let s = k * n..(k + 1) * n;
+            let l = loads.get(k).map(|v| v.as_slice()).unwrap_or(&[]);
+            inverse_dynamics_frame(
+                model,
+                settings,
+                &q[s.clone()],
+                &qd[s.clone()],
+                &qdd[s],
+                l,
+                ws,
+                fd,
+            );
+        },
+    );
+    Ok(TrialDynamics { frames: out })
+}
+
+/// Column labels of a joint-loads table in the layout of `truth_loads.csv`: `time`, per joint
+/// `<J>_Fx <J>_Fy <J>_Fz <J>_tau` (spherical: `<J>_tau_x _tau_y _tau_z`), then per joint the
+/// reaction moments `<J>_Mx <J>_My <J>_Mz`.
+pub fn loads_header(model: &Model) -> Vec<String> {
+    let mut h = vec!["time".to_string()];
+    for j in &model.joints {
+        for s in ["Fx", "Fy", "Fz"] {
+            h.push(format!("{}_{s}", j.name));
+        }
+        match j.kind {
+            JointKind::Revolute => h.push(format!("{}_tau", j.name)),
+            JointKind::Spherical => {
+                for s in ["tau_x", "tau_y", "tau_z"] {
+                    h.push(format!("{}_{s}", j.name));
+                }
+            }
+        }
+    }
+    for j in &model.joints {
+        for s in ["Mx", "My", "Mz"] {
+            h.push(format!("{}_{s}", j.name));
+        }
+    }
+    h
+}
+
+/// One row of the joint-loads table (without time), matching [`loads_header`].
+pub fn loads_row(model: &Model, fd: &FrameDynamics) -> Vec<f64> {
+    let mut r = Vec::new();
+    for (j, jl) in model.joints.iter().zip(&fd.joints) {
+        r.extend_from_slice(&jl.force);
+        match j.kind {
+            JointKind::Revolute => r.push(jl.torque[0]),
+            JointKind::Spherical => r.extend_from_slice(&jl.torque),
+        }
+    }
+    for jl in &fd.joints {
+        r.extend_from_slice(&jl.moment);
+    }
+    r
+}

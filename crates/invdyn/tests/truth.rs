@@ -1,0 +1,142 @@
+//! Inverse dynamics on the exact kinematics of the shared benchmark against the loads of an
+//! independent dynamics engine (`truth_loads.csv`).
+
+#[path = "../../natcoord/tests/common/mod.rs"]
+mod common;
+
+use invdyn::{AppliedLoad, Formulation, InvDynSettings, NullSpaceMethod};
+
+/// The tip force of `external_forces.mot` (tab separated after `endheader`).
+fn tip_loads(body: usize) -> Vec<Vec<AppliedLoad>> {
+    let text = std::fs::read_to_string(common::shared().join("bench/four_dof/external_forces.mot"))
+        .expect("mot");
+    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader");
+    lines.next();
+    let header: Vec<&str> = lines.next().expect("labels").split('\t').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).expect(n);
+    let (vx, px) = (col("tip_vx"), col("tip_px"));
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split('\t')
+                .map(|x| x.trim().parse().expect("num"))
+                .collect();
+            vec![AppliedLoad {
+                body,
+                force: [v[vx], v[vx + 1], v[vx + 2]],
+                point: [v[px], v[px + 1], v[px + 2]],
+                torque: [0.0; 3],
+            }]
+        })
+        .collect()
+}
+
+fn flat(frames: &[(f64, Vec<f64>, Vec<f64>, Vec<f64>)]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut q = Vec::new();
+    let mut qd = Vec::new();
+    let mut qdd = Vec::new();
+    for (_, a, b, c) in frames {
+        q.extend_from_slice(a);
+        qd.extend_from_slice(b);
+        qdd.extend_from_slice(c);
+    }
+    (q, qd, qdd)
+}
+
+fn solve(settings: &InvDynSettings) -> (natcoord::Model, invdyn::TrialDynamics) {
+    let model = common::model();
+    let frames = common::truth_natural();
+    let (q, qd, qdd) = flat(&frames);
+    let loads = tip_loads(model.body_index("B4").expect("B4"));
+    let r = invdyn::inverse_dynamics(&model, settings, &q, &qd, &qdd, &loads).expect("solve");
+    (model, r)
+}
+
+#[test]
+fn physical_formulation_matches_truth_loads_in_every_frame() {
+    let (model, r) = solve(&InvDynSettings::default());
+    let (h, rows) = common::read_csv(common::shared().join("bench/four_dof/truth_loads.csv"));
+    let ours = invdyn::loads_header(&model);
+    assert_eq!(
+        &ours[..h.len()],
+        &h[..],
+        "joint_loads layout starts like truth_loads.csv"
+    );
+    let mut worst = 0.0f64;
+    for (fd, row) in r.frames.iter().zip(&rows) {
+        assert_eq!(fd.status, invdyn::DynStatus::Solved);
+        let mine = invdyn::loads_row(&model, fd);
+        for (a, b) in mine.iter().zip(&row[1..]) {
+            worst = worst.max((a - b).abs());
+        }
+        assert!(fd.residuals.equations_of_motion < 1e-9);
+    }
+    assert!(
+        worst <= 1e-6,
+        "max deviation from truth_loads.csv: {worst:e}"
+    );
+}
+
+#[test]
+fn null_space_bases_from_svd_and_qr_give_the_same_split_and_the_physical_torques() {
+    let (_, phys) = solve(&InvDynSettings::default());
+    let mut worst_tau = 0.0f64;
+    let mut per_method = Vec::new();
+    for method in [NullSpaceMethod::Svd, NullSpaceMethod::Qr] {
+        let s = InvDynSettings {
+            formulation: Formulation::NullSpace,
+            null_space: method,
+            ..Default::default()
+        };
+        let (_, ns) = solve(&s);
+        for (a, b) in ns.frames.iter().zip(&phys.frames) {
+            assert_eq!(a.status, invdyn::DynStatus::Solved);
+            assert!(a.residuals.equations_of_motion < 1e-9);
+            for (ja, jb) in a.joints.iter().zip(&b.joints) {
+                worst_tau = worst_tau.max((ja.torque[0] - jb.torque[0]).abs());
+            }
+        }
+        per_method.push(ns);
+    }
+    assert!(
+        worst_tau < 1e-8,
+        "null-space torques differ from physical by {worst_tau:e}"
+    );
+    // Same λ (hence the same F_c = C_qᵀλ and F_f = rhs − F_c) from both bases.
+    let mut worst_l = 0.0f64;
+    for (a, b) in per_method[0].frames.iter().zip(&per_method[1].frames) {
+        for (x, y) in a.lambda.iter().zip(&b.lambda) {
+            worst_l = worst_l.max((x - y).abs());
+        }
+    }
+    assert!(
+        worst_l < 1e-8,
+        "SVD and QR multipliers differ by {worst_l:e}"
+    );
+}
+
+#[test]
+fn null_space_multipliers_are_not_the_physical_reactions() {
+    // The minimal-norm split moves part of the driving couples into the row space of C_q:
+    // its point multipliers differ from the true reactions by several newtons.
+    let (model, phys) = solve(&InvDynSettings::default());
+    let s = InvDynSettings {
+        formulation: Formulation::NullSpace,
+        ..Default::default()
+    };
+    let (_, ns) = solve(&s);
+    let mut worst = 0.0f64;
+    for (a, b) in ns.frames.iter().zip(&phys.frames) {
+        for (ja, jb) in a.joints.iter().zip(&b.joints) {
+            for d in 0..3 {
+                worst = worst.max((ja.force[d] - jb.force[d]).abs());
+            }
+        }
+    }
+    eprintln!(
+        "{}: max |λ_point(null space) − F_reaction| = {worst:.3} N",
+        model.name
+    );
+    assert!(worst > 1.0 && worst < 50.0, "{worst}");
+}
