@@ -605,6 +605,31 @@ impl Model {
                 attachments,
             });
         }
+        // Every body must be measurable when the model has markers: at least three markers
+        // not on one line (four not in one plane give the linear fit of eq. 19).
+        if !markers.is_empty() {
+            for (b, body) in bodies.iter().enumerate() {
+                let pts: Vec<[f64; 3]> = markers
+                    .iter()
+                    .flat_map(|m| m.attachments.iter())
+                    .filter(|(mb, _)| *mb == b)
+                    .map(|(_, c)| body::point(&body.reference, c))
+                    .collect();
+                let spread = non_collinear(&pts);
+                if pts.len() < 3 || !spread {
+                    return Err(invalid(
+                        "markers".into(),
+                        Some(format!("\"{}\"", body.name)),
+                        format!(
+                            "body {} has {} marker(s){}; at least 3 not on one line are needed",
+                            body.name,
+                            pts.len(),
+                            if pts.len() >= 3 { " on one line" } else { "" }
+                        ),
+                    ));
+                }
+            }
+        }
         // ---- forces
         let mut forces: Vec<ForceApplication> = Vec::new();
         for (k, ff) in file.forces.iter().enumerate() {
@@ -932,4 +957,23 @@ fn best_pair(w: &[f64; 3], cands: &[(Vec3Expr, NormRef)], qref: &[f64]) -> (usiz
         }
     }
     (best.0, best.1)
+}
+
+/// True when the points span at least a plane (three not on one line).
+fn non_collinear(pts: &[[f64; 3]]) -> bool {
+    use crate::expr::sub;
+    let Some(p0) = pts.first() else { return false };
+    let scale = pts.iter().map(|p| norm(&sub(p, p0))).fold(0.0f64, f64::max);
+    if scale <= 0.0 {
+        return false;
+    }
+    for a in pts {
+        for b in pts {
+            let c = cross(&sub(a, p0), &sub(b, p0));
+            if norm(&c) > 1e-6 * scale * scale {
+                return true;
+            }
+        }
+    }
+    false
 }
