@@ -97,7 +97,9 @@ pub struct JointState {
 /// A prescribed motion: q_k(t) = Δ_k s(t/T) + a_k sin(2π f_k t), s(τ) = 10τ³ − 15τ⁴ + 6τ⁵,
 /// T = `duration_s`, sampled at t = k/`rate_hz`, k = 0 … ⌊T·rate⌋. `Default` is the SPEC
 /// public case. In JSON every field is optional (missing ones take the defaults) and
-/// unknown fields are rejected, e.g. `{"amp_deg": [0, 0, 0, 0], "rate_hz": 200}`.
+/// unknown fields are rejected, e.g. `{"amp_deg": [0, 0, 0, 0], "rate_hz": 200}`. Inside
+/// `force`, missing components keep the SPEC values and a given component replaces that
+/// component whole (`{"force": {"x": {}, "y": {}, "z": {}}}` applies no force).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Motion {
