@@ -139,6 +139,129 @@ pub fn filtfilt_into(
     Ok(())
 }
 
+/// Number of channels [`filtfilt_lanes_into`] runs side by side.
+pub const LANES: usize = 4;
+
+/// [`filtfilt_into`] for [`LANES`] channels of equal length at once.
+///
+/// The recursions of independent channels are interleaved sample by sample, so the processor
+/// overlaps their latency chains; results are identical to calling [`filtfilt_into`] on each
+/// channel. Errors (first channel first) as [`filtfilt_into`], or if the lengths differ.
+pub fn filtfilt_lanes_into(
+    filter: &Butterworth,
+    xs: [&[f64]; LANES],
+    padtype: PadType,
+    padlen: Option<usize>,
+    outs: &mut [Vec<f64>; LANES],
+) -> Result<()> {
+    let n = xs[0].len();
+    let edge = effective_padlen(filter, padtype, padlen);
+    for x in &xs {
+        if x.len() != n {
+            return Err(FilterError::InvalidSetting {
+                field: "channels",
+                reason: format!("lanes must have equal lengths, got {} and {}", n, x.len()),
+            });
+        }
+        if x.len() <= edge {
+            return Err(FilterError::SignalTooShort {
+                len: x.len(),
+                padlen: edge,
+                needed: edge + 1,
+            });
+        }
+        if let Some(index) = x.iter().position(|v| !v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                index,
+                value: x[index],
+            });
+        }
+    }
+    for (x, out) in xs.iter().zip(outs.iter_mut()) {
+        out.clear();
+        extend(x, edge, padtype, out);
+    }
+    let sections = filter.sos();
+    let zi = sosfilt_zi(sections);
+    let x0: [f64; LANES] = std::array::from_fn(|l| outs[l][0]);
+    run_lanes(sections, &zi, x0, outs, false);
+    let m = outs[0].len();
+    let y0: [f64; LANES] = std::array::from_fn(|l| outs[l][m - 1]);
+    run_lanes(sections, &zi, y0, outs, true);
+    if edge > 0 {
+        for out in outs.iter_mut() {
+            out.truncate(edge + n);
+            out.drain(..edge);
+        }
+    }
+    Ok(())
+}
+
+fn run_lanes(
+    sections: &[Sos],
+    zi: &[[f64; 2]],
+    scale: [f64; LANES],
+    bufs: &mut [Vec<f64>; LANES],
+    reverse: bool,
+) {
+    match sections.len() {
+        1 => lanes_kernel::<1>(sections, zi, scale, bufs, reverse),
+        2 => lanes_kernel::<2>(sections, zi, scale, bufs, reverse),
+        3 => lanes_kernel::<3>(sections, zi, scale, bufs, reverse),
+        4 => lanes_kernel::<4>(sections, zi, scale, bufs, reverse),
+        _ => {
+            for (buf, &s) in bufs.iter_mut().zip(scale.iter()) {
+                if reverse {
+                    generic(sections, zi, s, buf.iter_mut().rev());
+                } else {
+                    generic(sections, zi, s, buf.iter_mut());
+                }
+            }
+        }
+    }
+}
+
+fn lanes_kernel<const S: usize>(
+    sections: &[Sos],
+    zi: &[[f64; 2]],
+    scale: [f64; LANES],
+    bufs: &mut [Vec<f64>; LANES],
+    reverse: bool,
+) {
+    let mut c = [[0.0f64; 5]; S];
+    let mut z0 = [[0.0f64; LANES]; S];
+    let mut z1 = [[0.0f64; LANES]; S];
+    for k in 0..S {
+        let s = &sections[k];
+        c[k] = [s.b[0], s.b[1], s.b[2], s.a[1], s.a[2]];
+        for l in 0..LANES {
+            z0[k][l] = zi[k][0] * scale[l];
+            z1[k][l] = zi[k][1] * scale[l];
+        }
+    }
+    let [b0, b1, b2, b3] = bufs;
+    let n = b0.len();
+    let (b1, b2, b3) = (&mut b1[..n], &mut b2[..n], &mut b3[..n]);
+    let b0 = &mut b0[..n];
+    for t in 0..n {
+        let i = if reverse { n - 1 - t } else { t };
+        let mut x = [b0[i], b1[i], b2[i], b3[i]];
+        for k in 0..S {
+            let [cb0, cb1, cb2, ca1, ca2] = c[k];
+            for l in 0..LANES {
+                let y = cb0 * x[l] + z0[k][l];
+                z0[k][l] = cb1 * x[l] - ca1 * y + z1[k][l];
+                z1[k][l] = cb2 * x[l] - ca2 * y;
+                x[l] = y;
+            }
+        }
+        b0[i] = x[0];
+        b1[i] = x[1];
+        b2[i] = x[2];
+        b3[i] = x[3];
+    }
+}
+
 /// Write the padded signal into `out` (SciPy's `odd_ext`, `even_ext`, `const_ext`).
 fn extend(x: &[f64], edge: usize, padtype: PadType, out: &mut Vec<f64>) {
     let n = x.len();
@@ -336,6 +459,33 @@ mod tests {
         // Without padding, any non-empty signal works; empty does not.
         assert!(filtfilt(&f, &x, PadType::None, None).is_ok());
         assert!(filtfilt(&f, &[], PadType::None, None).is_err());
+    }
+
+    #[test]
+    fn lanes_equal_single_channel_results() {
+        for order in 1..=8 {
+            let f = butter_lowpass(order, 7.0, 100.0).expect("valid");
+            let xs: Vec<Vec<f64>> = (0..LANES)
+                .map(|c| {
+                    (0..300)
+                        .map(|i| ((i * (c + 2)) as f64 * 0.01).sin())
+                        .collect()
+                })
+                .collect();
+            let mut outs: [Vec<f64>; LANES] = Default::default();
+            let refs: [&[f64]; LANES] = std::array::from_fn(|l| xs[l].as_slice());
+            for pt in [
+                PadType::Odd,
+                PadType::Even,
+                PadType::Constant,
+                PadType::None,
+            ] {
+                filtfilt_lanes_into(&f, refs, pt, None, &mut outs).expect("ok");
+                for l in 0..LANES {
+                    assert_eq!(outs[l], filtfilt(&f, &xs[l], pt, None).expect("ok"));
+                }
+            }
+        }
     }
 
     #[test]

@@ -190,17 +190,26 @@ pub fn filter_channel_with_gaps(
     padlen: Option<usize>,
     policy: &GapPolicy,
 ) -> Result<GapFiltered> {
-    let mut x = signal.to_vec();
-    let mut report = fill_short_gaps(&mut x, policy);
-    if report.is_clean() {
-        let mut out = Vec::with_capacity(x.len());
-        filtfilt_into(filter, &x, padtype, padlen, &mut out)?;
+    let edge = effective_padlen(filter, padtype, padlen);
+    if signal.iter().all(|v| v.is_finite()) {
+        // Fast path: no gaps, one allocation (sized for the padded signal).
+        let mut out = Vec::with_capacity(signal.len() + 2 * edge);
+        filtfilt_into(filter, signal, padtype, padlen, &mut out)?;
+        let report = GapReport {
+            segments: vec![Segment {
+                start: 0,
+                len: signal.len(),
+                filtered: true,
+            }],
+            ..GapReport::default()
+        };
         return Ok(GapFiltered {
             signal: out,
             report,
         });
     }
-    let edge = effective_padlen(filter, padtype, padlen);
+    let mut x = signal.to_vec();
+    let mut report = fill_short_gaps(&mut x, policy);
     let mut buf = Vec::new();
     for seg in &mut report.segments {
         let s = &mut x[seg.start..seg.start + seg.len];

@@ -106,7 +106,9 @@ pub mod settings;
 pub use butter::{butter_lowpass, winter_corrected_cutoff, Butterworth, Sos};
 pub use diff::{derivative, Method};
 pub use error::{FilterError, Result};
-pub use filtfilt::{filtfilt, filtfilt_into, lfilter_zi, sosfilt_zi, PadType};
+pub use filtfilt::{
+    filtfilt, filtfilt_into, filtfilt_lanes_into, lfilter_zi, sosfilt_zi, PadType, LANES,
+};
 pub use gaps::{filter_channel_with_gaps, GapFiltered, GapPolicy, GapReport, SplineKind};
 pub use residual::{residual_analysis, ResidualAnalysis, ResidualOptions};
 pub use settings::{filter_channels_parallel, ChannelOutput, Cutoff, FilterSettings};

@@ -5,8 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::butter::{butter_lowpass, winter_corrected_cutoff, Butterworth, MAX_ORDER};
 use crate::error::{FilterError, Result};
-use crate::filtfilt::PadType;
-use crate::gaps::{fill_short_gaps, filter_channel_with_gaps, GapPolicy, GapReport, SplineKind};
+use crate::filtfilt::{effective_padlen, filtfilt_lanes_into, PadType, LANES};
+use crate::gaps::{
+    fill_short_gaps, filter_channel_with_gaps, GapPolicy, GapReport, Segment, SplineKind,
+};
 use crate::residual::{residual_analysis, ResidualOptions};
 
 /// The cutoff: a frequency, or chosen per channel by Winter's residual analysis.
@@ -172,18 +174,68 @@ where
         Cutoff::Hz(f) => Some((f, settings.design_at(f, rate_hz)?)),
         Cutoff::Auto => None,
     };
-    channels
-        .par_iter()
+    let tag = |index: usize| {
+        move |e: FilterError| FilterError::Channel {
+            index,
+            source: Box::new(e),
+        }
+    };
+    let Some((cutoff, filter)) = fixed.as_ref() else {
+        return channels
+            .par_iter()
+            .enumerate()
+            .map(|(index, ch)| filter_one(ch.as_ref(), rate_hz, settings, None).map_err(tag(index)))
+            .collect();
+    };
+    // Fixed cutoff: groups of LANES complete channels of equal length run interleaved
+    // (identical results, better use of the processor); anything else channel by channel.
+    let edge = effective_padlen(filter, settings.padtype, settings.padlen);
+    let chunks: Vec<Vec<ChannelOutput>> = channels
+        .par_chunks(LANES)
         .enumerate()
-        .map(|(index, ch)| {
-            filter_one(ch.as_ref(), rate_hz, settings, fixed.as_ref()).map_err(|e| {
-                FilterError::Channel {
-                    index,
-                    source: Box::new(e),
-                }
-            })
+        .map(|(chunk, group)| {
+            let base = chunk * LANES;
+            let n = group[0].as_ref().len();
+            let lanes_ok = group.len() == LANES
+                && group.iter().all(|c| {
+                    let c = c.as_ref();
+                    c.len() == n && c.len() > edge && c.iter().all(|v| v.is_finite())
+                });
+            if lanes_ok {
+                let refs: [&[f64]; LANES] = std::array::from_fn(|l| group[l].as_ref());
+                let mut outs: [Vec<f64>; LANES] =
+                    std::array::from_fn(|_| Vec::with_capacity(n + 2 * edge));
+                filtfilt_lanes_into(filter, refs, settings.padtype, settings.padlen, &mut outs)
+                    .map_err(tag(base))?;
+                Ok(outs
+                    .into_iter()
+                    .map(|signal| ChannelOutput {
+                        signal,
+                        cutoff_hz: Some(*cutoff),
+                        design_cutoff_hz: Some(filter.cutoff_hz()),
+                        gaps: GapReport {
+                            segments: vec![Segment {
+                                start: 0,
+                                len: n,
+                                filtered: true,
+                            }],
+                            ..GapReport::default()
+                        },
+                    })
+                    .collect())
+            } else {
+                group
+                    .iter()
+                    .enumerate()
+                    .map(|(j, ch)| {
+                        filter_one(ch.as_ref(), rate_hz, settings, fixed.as_ref())
+                            .map_err(tag(base + j))
+                    })
+                    .collect()
+            }
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    Ok(chunks.into_iter().flatten().collect())
 }
 
 fn filter_one(
@@ -290,19 +342,26 @@ mod tests {
 
     #[test]
     fn parallel_channels_equal_sequential_filtfilt() {
-        let chans: Vec<Vec<f64>> = (0..7)
+        // 11 channels: two interleaved groups of four plus three single ones.
+        let mut chans: Vec<Vec<f64>> = (0..11)
             .map(|c| {
                 (0..500)
                     .map(|i| ((i * (c + 1)) as f64 * 0.013).sin() + 0.1 * c as f64)
                     .collect()
             })
             .collect();
+        chans[5][40] = f64::NAN; // the second group falls back to channel by channel
         let s = FilterSettings::default();
         let out = filter_channels_parallel(&chans, 100.0, &s).expect("ok");
+        assert_eq!(out.len(), 11);
+        assert_eq!(out[5].gaps.interpolated_frames, 1);
+        assert!(out[5].signal.iter().all(|v| v.is_finite()));
         let f = s.design(100.0).expect("ok");
-        for (o, c) in out.iter().zip(chans.iter()) {
-            assert_eq!(o.signal, filtfilt(&f, c, PadType::Odd, None).expect("ok"));
+        for (i, (o, c)) in out.iter().zip(chans.iter()).enumerate() {
             assert_eq!(o.cutoff_hz, Some(6.0));
+            if i != 5 {
+                assert_eq!(o.signal, filtfilt(&f, c, PadType::Odd, None).expect("ok"));
+            }
         }
     }
 

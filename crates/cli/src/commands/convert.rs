@@ -1,10 +1,151 @@
-//! `kinecon convert`: not written yet — running it fails with a clear message.
+//! `kinecon convert`: C3D → TRC (all markers) + OpenSim external-loads MOT (force platforms).
 
-/// Arguments of `kinecon convert` (none yet).
+use anyhow::{bail, Context};
+use formats::c3d::{self, Baseline, PlatformOptions};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `kinecon convert`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// The C3D file to convert.
+    pub input: PathBuf,
+    /// Output directory (created if needed). Writes `<stem>.trc` and, when the file has
+    /// force platforms, `<stem>_forces.mot`.
+    #[arg(long, short = 'o')]
+    pub out: PathBuf,
+    /// Vertical force (N) below which a plate counts as unloaded: COP, force and free
+    /// moment are written as 0 there.
+    #[arg(long, default_value_t = 20.0)]
+    pub threshold: f64,
+    /// Subtract the mean of an unloaded window from each plate's channels:
+    /// `FIRST:LAST` point frames (1-based, inclusive, counted from the first frame of the
+    /// file), or `zero` to use FORCE_PLATFORM:ZERO. Default: no zeroing.
+    #[arg(long)]
+    pub baseline: Option<String>,
+}
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon convert` is not implemented yet")
+fn parse_baseline(s: &str, spf: usize) -> anyhow::Result<Baseline> {
+    if s.eq_ignore_ascii_case("zero") {
+        return Ok(Baseline::ZeroParameter);
+    }
+    let (a, b) = s
+        .split_once(':')
+        .with_context(|| format!("--baseline `{s}`: expected FIRST:LAST or `zero`"))?;
+    let a: usize = a
+        .trim()
+        .parse()
+        .with_context(|| format!("--baseline `{s}`"))?;
+    let b: usize = b
+        .trim()
+        .parse()
+        .with_context(|| format!("--baseline `{s}`"))?;
+    if a < 1 || b < a {
+        bail!("--baseline `{s}`: need 1 <= FIRST <= LAST");
+    }
+    Ok(Baseline::Samples {
+        start: (a - 1) * spf,
+        end: b * spf,
+    })
+}
+
+/// Labels made unique for the TRC: a repeated label gets `_2`, `_3`, ... (the C3D
+/// description of each renamed point is printed).
+pub(crate) fn unique_labels(labels: &[String]) -> Vec<String> {
+    let mut out: Vec<String> = Vec::with_capacity(labels.len());
+    for l in labels {
+        let base = l.replace(['\t', '\n', '\r'], " ").trim().to_string();
+        let mut name = base.clone();
+        let mut k = 1;
+        while out.contains(&name) {
+            k += 1;
+            name = format!("{base}_{k}");
+        }
+        out.push(name);
+    }
+    out
+}
+
+/// Runs the conversion.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let input = args.input.as_path();
+    let ext = input
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if ext != "c3d" {
+        bail!(
+            "{}: `kinecon convert` reads C3D files (.c3d)",
+            input.display()
+        );
+    }
+    if !(args.threshold.is_finite() && args.threshold >= 0.0) {
+        bail!("--threshold must be a non-negative number");
+    }
+    let trial = c3d::read(input)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "trial".into());
+
+    let mut markers = trial.markers.clone();
+    markers.labels = unique_labels(&markers.labels);
+    let trc_path = args.out.join(format!("{stem}.trc"));
+    write_guarded(&trc_path, input, |p| formats::trc::write(p, &markers))?;
+    println!(
+        "{}: {} markers, {} frames at {} Hz, {}",
+        trc_path.display(),
+        markers.labels.len(),
+        markers.n_frames,
+        markers.rate_hz,
+        markers.units
+    );
+    for (i, (new, old)) in markers.labels.iter().zip(&trial.markers.labels).enumerate() {
+        if new != old {
+            println!(
+                "  point {} `{old}` ({}) written as `{new}` (duplicated label)",
+                i + 1,
+                trial.descriptions.get(i).map_or("", |s| s.as_str())
+            );
+        }
+    }
+
+    if !trial.platforms.is_empty() {
+        let baseline = match &args.baseline {
+            Some(s) => parse_baseline(s, trial.samples_per_frame)?,
+            None => Baseline::None,
+        };
+        let opts = PlatformOptions {
+            threshold_n: args.threshold,
+            baseline,
+        };
+        let table = c3d::to_forces_table_with(&trial, &opts);
+        let mot_path = args.out.join(format!("{stem}_forces.mot"));
+        write_guarded(&mot_path, input, |p| formats::mot::write(p, &table))?;
+        println!(
+            "{}: {} platform(s), {} samples at {} Hz (threshold {} N)",
+            mot_path.display(),
+            trial.platforms.len(),
+            table.n_rows(),
+            trial.analog_rate_hz,
+            args.threshold
+        );
+    } else if args.baseline.is_some() {
+        println!("note: no force platforms; --baseline ignored");
+    }
+    for (k, t) in &trial.skipped_platforms {
+        println!("note: force platform {k} has TYPE {t}; only TYPE 2 and 4 are converted");
+    }
+    Ok(())
+}
+
+fn write_guarded(
+    out: &Path,
+    input: &Path,
+    write: impl FnOnce(&Path) -> Result<(), formats::FormatError>,
+) -> anyhow::Result<()> {
+    formats::ensure_not_input(out, &[input])?;
+    write(out)?;
+    Ok(())
 }

@@ -1,0 +1,69 @@
+//! filtfilt throughput: 48 channels × 100,000 samples, order-4 Butterworth at 6 Hz, 100 Hz
+//! sampling, odd padding with SciPy's default padlen (15). The same data and filter are timed
+//! in SciPy by `benches/scripts/filtfilt_scipy.py`; figures in docs/PERFORMANCE.md ("Filter").
+//!
+//! Run: `cargo bench -p kinecon-benches --bench filter`
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use filter::{butter_lowpass, filter_channels_parallel, filtfilt_into, FilterSettings, PadType};
+
+const CHANNELS: usize = 48;
+const SAMPLES: usize = 100_000;
+const RATE: f64 = 100.0;
+
+/// Deterministic test data, the same formula as the SciPy script:
+/// `x_c(t) = sin(2π(0.5 + 0.1c)t) + 0.05 sin(2π·37t + c) + 0.01c`, `t = i / 100`.
+fn data() -> Vec<Vec<f64>> {
+    (0..CHANNELS)
+        .map(|c| {
+            (0..SAMPLES)
+                .map(|i| {
+                    let t = i as f64 / RATE;
+                    let two_pi = 2.0 * std::f64::consts::PI;
+                    (two_pi * (0.5 + 0.1 * c as f64) * t).sin()
+                        + 0.05 * (two_pi * 37.0 * t + c as f64).sin()
+                        + 0.01 * c as f64
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let x = data();
+    let f = butter_lowpass(4, 6.0, RATE).expect("valid design");
+    let settings = FilterSettings::default(); // order 4, 6 Hz, odd, SciPy padlen
+    let mut group = c.benchmark_group("filtfilt_48x100k");
+    group.throughput(Throughput::Elements((CHANNELS * SAMPLES) as u64));
+    group.sample_size(20);
+
+    group.bench_function("single_thread", |b| {
+        let mut bufs: Vec<Vec<f64>> = vec![Vec::new(); CHANNELS];
+        b.iter(|| {
+            for (ch, out) in x.iter().zip(bufs.iter_mut()) {
+                filtfilt_into(&f, ch, PadType::Odd, None, out).expect("ok");
+            }
+            black_box(&bufs);
+        })
+    });
+
+    group.bench_function("single_thread_lanes", |b| {
+        let mut bufs: Vec<[Vec<f64>; LANES]> =
+            (0..CHANNELS / LANES).map(|_| Default::default()).collect();
+        b.iter(|| {
+            for (group, outs) in x.chunks(LANES).zip(bufs.iter_mut()) {
+                let refs: [&[f64]; LANES] = std::array::from_fn(|l| group[l].as_slice());
+                filtfilt_lanes_into(&f, refs, PadType::Odd, None, outs).expect("ok");
+            }
+            black_box(&bufs);
+        })
+    });
+
+    group.bench_function("parallel_channels", |b| {
+        b.iter(|| black_box(filter_channels_parallel(&x, RATE, &settings).expect("ok")))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
