@@ -37,6 +37,17 @@ pub enum SynthError {
     /// Slices of the wrong length were passed.
     #[error("dimension mismatch: {0}")]
     Dimension(String),
+    /// The inverse dynamics rejected its input.
+    #[error("inverse dynamics: {0}")]
+    InverseDynamics(#[from] invdyn::InvDynError),
+    /// The inverse dynamics did not solve a frame.
+    #[error("inverse dynamics failed in frame {frame}: {status}")]
+    InverseDynamicsFrame {
+        /// 0-based frame.
+        frame: usize,
+        /// The frame's status.
+        status: String,
+    },
     /// The noise level is negative or not finite.
     #[error("invalid noise standard deviation {0} (must be finite and ≥ 0)")]
     InvalidNoise(f64),

@@ -23,6 +23,8 @@
 //! * **Markers** by the model's marker map, the **applied force** (SPEC: F(t) =
 //!   (3 sin 2π·1.2t, 2 cos 2π·0.7t, −5) N at the true `TIP` marker), and seeded Gaussian
 //!   **noise** ([`add_noise`], same seed → same data).
+//! * **Reference loads** ([`reference_loads`], [`loads_table`]): `invdyn`'s inverse dynamics
+//!   on the exact data (this crate computes no dynamics of its own).
 //!
 //! ```
 //! let model = synth::four_dof_model()?;
@@ -48,6 +50,6 @@ pub use kinematics::{
 pub use motion::{quintic_ramp, ForceComponent, JointState, Motion, TipForce, MAX_FRAMES};
 pub use noise::add_noise;
 pub use reference::{
-    applied_force, four_dof_model, generate, marker_trajectories, AppliedForce, Reference,
-    FOUR_DOF_MODEL_JSON,
+    applied_force, four_dof_model, generate, loads_table, marker_trajectories, reference_loads,
+    AppliedForce, Reference, FOUR_DOF_MODEL_JSON,
 };

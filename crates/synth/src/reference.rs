@@ -35,7 +35,8 @@ pub fn marker_trajectories(model: &Model, natural: &Trajectory) -> Vec<Vec<[f64;
 pub struct AppliedForce {
     /// Name (MOT column prefix, model force name).
     pub name: String,
-    /// Index of the body it acts on in the model, when the model lists the force.
+    /// Index of the body it acts on: the model's `forces[]` entry of that name, else the
+    /// body of the marker when the marker belongs to one body only; `None` otherwise.
     pub body: Option<usize>,
     /// Force per frame, N.
     pub force: Vec<[f64; 3]>,
@@ -83,7 +84,11 @@ pub fn applied_force(
             .forces
             .iter()
             .find(|x| x.name == f.name)
-            .map(|x| x.body),
+            .map(|x| x.body)
+            .or(match model.markers[m].attachments.as_slice() {
+                [(b, _)] => Some(*b),
+                _ => None,
+            }),
         force: time.iter().map(|&t| f.at(t)).collect(),
         point,
     })
@@ -128,4 +133,87 @@ pub fn generate(model: &Model, motion: &Motion) -> Result<Reference, SynthError>
         markers,
         force,
     })
+}
+
+/// The reference joint loads of the exact data: `invdyn`'s inverse dynamics (its default,
+/// physical formulation) on the exact natural coordinates, velocities and accelerations
+/// with gravity and the applied force. Errors when a frame does not solve.
+pub fn reference_loads(
+    model: &Model,
+    reference: &Reference,
+) -> Result<invdyn::TrialDynamics, SynthError> {
+    let body = reference.force.body.ok_or_else(|| {
+        SynthError::InvalidMotion(format!(
+            "cannot tell which body the force {:?} acts on (list it in the model's forces)",
+            reference.force.name
+        ))
+    })?;
+    let nat = &reference.natural;
+    let flat = |v: &[Vec<f64>]| v.concat();
+    let loads: Vec<Vec<invdyn::AppliedLoad>> = reference
+        .force
+        .force
+        .iter()
+        .zip(&reference.force.point)
+        .map(|(f, p)| {
+            vec![invdyn::AppliedLoad {
+                body,
+                force: *f,
+                point: *p,
+                torque: [0.0; 3],
+            }]
+        })
+        .collect();
+    let dynamics = invdyn::inverse_dynamics(
+        model,
+        &invdyn::InvDynSettings::default(),
+        &flat(&nat.q),
+        &flat(&nat.qd),
+        &flat(&nat.qdd),
+        &loads,
+    )?;
+    if let Some(k) = dynamics
+        .frames
+        .iter()
+        .position(|f| f.status != invdyn::DynStatus::Solved)
+    {
+        return Err(SynthError::InverseDynamicsFrame {
+            frame: k,
+            status: format!("{:?}", dynamics.frames[k].status),
+        });
+    }
+    Ok(dynamics)
+}
+
+/// The joint loads as the table of `truth_loads.csv`: header `time`, per joint
+/// `<J>_Fx <J>_Fy <J>_Fz <J>_tau`, and one row per frame (time first).
+pub fn loads_table(
+    model: &Model,
+    time: &[f64],
+    dynamics: &invdyn::TrialDynamics,
+) -> (Vec<String>, Vec<Vec<f64>>) {
+    // invdyn's layout puts the force/torque columns first, then the reaction moments.
+    let width: usize = model
+        .joints
+        .iter()
+        .map(|j| {
+            3 + if j.kind == natcoord::JointKind::Revolute {
+                1
+            } else {
+                3
+            }
+        })
+        .sum();
+    let mut header = invdyn::loads_header(model);
+    header.truncate(1 + width);
+    let rows = time
+        .iter()
+        .zip(&dynamics.frames)
+        .map(|(&t, fd)| {
+            let mut r = vec![t];
+            r.extend(invdyn::loads_row(model, fd).into_iter().take(width));
+            r
+        })
+        .collect();
+    (header, rows)
 }

@@ -59,6 +59,7 @@ fn joint_angles_equal_truth_joints_csv() {
         worst[3] = worst[3].max(max_abs_diff(&tr.qdd[k], &r[9..13]));
     }
     assert_eq!(worst[0], 0.0, "time column");
+    eprintln!("joints: {worst:?}");
     assert!(worst[1] <= 1e-10, "q: {:e}", worst[1]);
     assert!(worst[2] <= 1e-10, "qd: {:e}", worst[2]);
     assert!(worst[3] <= 1e-10, "qdd: {:e}", worst[3]);
@@ -85,6 +86,7 @@ fn natural_coordinates_equal_truth_natural_csv() {
         let row = synth::natural_row(tr.time[k], &tr.q[k], &tr.qd[k], &tr.qdd[k]);
         assert!(max_abs_diff(&row, r) <= 1e-10);
     }
+    eprintln!("natural: q {wq:e}, qd {wv:e}, qdd {wa:e}");
     assert!(wq <= 1e-10, "q: {wq:e}");
     assert!(wv <= 1e-10, "qd: {wv:e}");
     assert!(wa <= 1e-10, "qdd: {wa:e}");
@@ -117,6 +119,7 @@ fn markers_equal_markers_true_trc() {
             }
         }
     }
+    eprintln!("markers: rounded {rounded:e} mm, unrounded {exact:e} mm");
     assert!(rounded <= 1e-6, "after rounding: {rounded:e} mm");
     assert!(exact <= 5e-7 + 1e-9, "unrounded: {exact:e} mm");
 }
@@ -139,6 +142,30 @@ fn applied_force_equals_external_forces_mot() {
         wf = wf.max(max_abs_diff(&r.force.force[k], &row[1..4]));
         wp = wp.max(max_abs_diff(&r.force.point[k], &row[4..7]));
     }
+    eprintln!("applied force: {wf:e} N, point {wp:e} m");
     assert!(wf <= 1e-12, "force: {wf:e} N");
     assert!(wp <= 1e-10, "point: {wp:e} m");
+}
+
+#[test]
+fn reference_loads_equal_truth_loads_csv() {
+    let model = common::model();
+    let (h, rows) = common::read_csv("truth_loads.csv");
+    let r = generate(&model, &Motion::default()).expect("generate");
+    let dynamics = synth::reference_loads(&model, &r).expect("loads");
+    let (header, table) = synth::loads_table(&model, r.time(), &dynamics);
+    assert_eq!(header, h);
+    assert_eq!(table.len(), rows.len());
+    let (mut wf, mut wt) = (0.0f64, 0.0f64);
+    for (ours, theirs) in table.iter().zip(&rows) {
+        assert_eq!(ours[0], theirs[0]);
+        for j in 0..4 {
+            let o = 1 + 4 * j;
+            wf = wf.max(max_abs_diff(&ours[o..o + 3], &theirs[o..o + 3]));
+            wt = wt.max((ours[o + 3] - theirs[o + 3]).abs());
+        }
+    }
+    eprintln!("loads: force {wf:e} N, torque {wt:e} N·m");
+    assert!(wf <= 1e-6, "reaction force: {wf:e} N");
+    assert!(wt <= 1e-6, "torque: {wt:e} N·m");
 }
