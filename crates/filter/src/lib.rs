@@ -102,6 +102,7 @@ pub mod filtfilt;
 pub mod gaps;
 pub mod residual;
 pub mod settings;
+pub mod smooth;
 
 pub use butter::{butter_lowpass, winter_corrected_cutoff, Butterworth, Sos};
 pub use diff::{derivative, Method};
@@ -112,3 +113,4 @@ pub use filtfilt::{
 pub use gaps::{filter_channel_with_gaps, GapFiltered, GapPolicy, GapReport, SplineKind};
 pub use residual::{residual_analysis, ResidualAnalysis, ResidualOptions};
 pub use settings::{filter_channels_parallel, ChannelOutput, Cutoff, FilterSettings};
+pub use smooth::{smooth_spline, Smoothed, SplineSettings};
