@@ -5,7 +5,10 @@
 //! Run: `cargo bench -p kinecon-benches --bench filter`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use filter::{butter_lowpass, filter_channels_parallel, filtfilt_into, FilterSettings, PadType};
+use filter::{
+    butter_lowpass, filter_channels_parallel, filtfilt_into, filtfilt_lanes_into, FilterSettings,
+    PadType, LANES,
+};
 
 const CHANNELS: usize = 48;
 const SAMPLES: usize = 100_000;
