@@ -1,0 +1,175 @@
+//! Test helpers: the shared references, a deterministic normal generator, a TRC reader.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+pub fn shared() -> PathBuf {
+    std::env::var_os("KINECON_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
+}
+
+pub fn model() -> natcoord::Model {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json");
+    natcoord::Model::from_file(p).expect("example model")
+}
+
+/// A comma-separated table with one header row.
+pub fn read_csv(path: PathBuf) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut rdr = csv::Reader::from_path(&path).expect("open csv");
+    let header = rdr
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let rows = rdr
+        .records()
+        .map(|r| {
+            r.expect("row")
+                .iter()
+                .map(|x| x.parse().expect("float"))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// One frame of `truth_natural.csv`.
+pub struct TruthFrame {
+    pub t: f64,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub qdd: Vec<f64>,
+}
+
+/// truth_natural.csv rows split into (time, q, qd, qdd), 48 each.
+pub fn truth_natural() -> Vec<TruthFrame> {
+    let (h, rows) = read_csv(shared().join("bench/four_dof/truth_natural.csv"));
+    assert_eq!(h.len(), 145);
+    rows.into_iter()
+        .map(|r| {
+            let mut q = Vec::new();
+            let mut qd = Vec::new();
+            let mut qdd = Vec::new();
+            for b in 0..4 {
+                let o = 1 + 36 * b;
+                q.extend_from_slice(&r[o..o + 12]);
+                qd.extend_from_slice(&r[o + 12..o + 24]);
+                qdd.extend_from_slice(&r[o + 24..o + 36]);
+            }
+            TruthFrame {
+                t: r[0],
+                q,
+                qd,
+                qdd,
+            }
+        })
+        .collect()
+}
+
+/// The benchmark's TRC (tab separated, 5 header lines, millimetres), in metres.
+pub fn read_trc_m(name: &str) -> Vec<Vec<[f64; 3]>> {
+    let text = std::fs::read_to_string(shared().join("bench/four_dof").join(name)).expect("trc");
+    text.lines()
+        .skip(5)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l
+                .split('\t')
+                .skip(2)
+                .map(|x| x.trim().parse::<f64>().expect("num") / 1000.0)
+                .collect();
+            v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+        })
+        .collect()
+}
+
+/// A tiny deterministic N(0, 1) generator: SplitMix64 + Box–Muller.
+pub struct Normal {
+    state: u64,
+    spare: Option<f64>,
+}
+
+impl Normal {
+    pub fn new(seed: u64) -> Self {
+        Normal {
+            state: seed,
+            spare: None,
+        }
+    }
+
+    fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in (0, 1].
+    fn uniform(&mut self) -> f64 {
+        ((self.next_u64() >> 11) as f64 + 1.0) / (1u64 << 53) as f64
+    }
+
+    pub fn sample(&mut self) -> f64 {
+        if let Some(s) = self.spare.take() {
+            return s;
+        }
+        let u1 = self.uniform();
+        let u2 = self.uniform();
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (2.0 * std::f64::consts::PI * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+}
+
+/// Measured coordinates (frames × 48) of the true markers plus N(0, σ²) noise per coordinate.
+pub fn noisy_measured(model: &natcoord::Model, sigma: f64, seed: u64) -> Vec<f64> {
+    let map = natcoord::MarkerMap::new(model);
+    let trc = read_trc_m("markers_true.trc");
+    let mut rng = Normal::new(seed);
+    let n = model.n_coords();
+    let mut out = vec![0.0; trc.len() * n];
+    let mut fits = vec![natcoord::BodyFit::Missing; model.bodies.len()];
+    for (f, row) in trc.iter().enumerate() {
+        let mk: Vec<[f64; 3]> = row
+            .iter()
+            .map(|p| {
+                [
+                    p[0] + sigma * rng.sample(),
+                    p[1] + sigma * rng.sample(),
+                    p[2] + sigma * rng.sample(),
+                ]
+            })
+            .collect();
+        map.measured_coordinates(model, &mk, &mut out[f * n..(f + 1) * n], &mut fits);
+        assert!(fits.iter().all(|x| *x == natcoord::BodyFit::Linear));
+    }
+    out
+}
+
+/// Null-space basis of the dense Jacobian of `model` at q (columns of the returned n × k).
+pub fn null_space(model: &natcoord::Model, q: &[f64]) -> nalgebra::DMatrix<f64> {
+    use natcoord::Constraints;
+    let (n, m) = (model.n_coords(), model.n_constraints());
+    let mut jac = vec![0.0; m * n];
+    model.jacobian(q, &mut jac);
+    let j = nalgebra::DMatrix::from_row_slice(m, n, &jac);
+    // Null space of J = eigenvectors of JᵀJ with (near) zero eigenvalues.
+    let e = (j.transpose() * &j).symmetric_eigen();
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|a, b| e.eigenvalues[*a].total_cmp(&e.eigenvalues[*b]));
+    let k = n - m;
+    let mut out = nalgebra::DMatrix::zeros(n, k);
+    for (c, &i) in idx[..k].iter().enumerate() {
+        assert!(e.eigenvalues[i].abs() < 1e-10, "not a null vector");
+        out.set_column(c, &e.eigenvectors.column(i));
+    }
+    out
+}
+
+pub fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
