@@ -1,10 +1,174 @@
-//! `kinecon synth`: not written yet — running it fails with a clear message.
+//! `kinecon synth`: a synthetic trial of the built-in four-DOF reference mechanism
+//! (shared/bench/four_dof/SPEC.md) — noisy and true markers, the applied force and the exact
+//! truth (joint angles, natural coordinates, joint loads) in the shared layouts.
 
-/// Arguments of `kinecon synth` (none yet).
+use anyhow::{bail, Context};
+use std::path::{Path, PathBuf};
+use synth::{Motion, Reference};
+
+/// Arguments of `kinecon synth`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Output directory (created if needed). Writes markers_noisy.trc, markers_true.trc,
+    /// external_forces.mot, truth_natural.csv, truth_loads.csv and truth_joints.csv.
+    #[arg(long, short = 'o')]
+    pub out: PathBuf,
+    /// Standard deviation of the Gaussian marker noise, mm (0: the noisy file equals the true one).
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
+    pub noise_mm: f64,
+    /// Seed of the noise (same seed, same data).
+    #[arg(long, default_value_t = 20261212)]
+    pub seed: u64,
+    /// Sampling rate, Hz (default: the motion's, 100 for the SPEC motion).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rate: Option<f64>,
+    /// Trial duration = duration of the ramp, s (default: the motion's, 2 for the SPEC motion).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// A JSON motion (fields `delta_deg`, `amp_deg`, `freq_hz`, `duration_s`, `rate_hz`,
+    /// `force`; every field optional, defaults = the SPEC motion).
+    #[arg(long)]
+    pub motion: Option<PathBuf>,
+}
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon synth` is not implemented yet")
+/// Marker positions in mm rounded to 6 decimals (as the shared TRC files).
+fn trial_mm(reference: &Reference, markers: &[Vec<[f64; 3]>], rate: f64) -> formats::MarkerTrial {
+    let round6 = |x: f64| (x * 1e6).round() / 1e6;
+    let positions = markers
+        .iter()
+        .flatten()
+        .map(|p| [round6(p[0]), round6(p[1]), round6(p[2])])
+        .collect();
+    formats::MarkerTrial {
+        rate_hz: rate,
+        units: formats::Units::Mm,
+        labels: reference.marker_names.clone(),
+        first_frame: 1,
+        n_frames: markers.len(),
+        positions,
+    }
+}
+
+/// Row-major rows to a column table.
+fn table(labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::Result<formats::Table> {
+    let columns = (0..labels.len())
+        .map(|c| rows.iter().map(|r| r[c]).collect())
+        .collect();
+    Ok(formats::Table::new(labels, columns)?)
+}
+
+fn write_csv(path: &Path, labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::Result<()> {
+    formats::csv::write(path, &table(labels, rows)?)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs `kinecon synth`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut motion = match &args.motion {
+        Some(p) => Motion::from_file(p)?,
+        None => Motion::default(),
+    };
+    if let Some(r) = args.rate {
+        motion.rate_hz = r;
+    }
+    if let Some(d) = args.duration {
+        motion.duration_s = d;
+    }
+    motion.validate()?;
+    if !(args.noise_mm.is_finite() && args.noise_mm >= 0.0) {
+        bail!(
+            "--noise-mm must be a finite number ≥ 0 (got {})",
+            args.noise_mm
+        );
+    }
+    let model = synth::four_dof_model()?;
+    let reference = synth::generate(&model, &motion)?;
+    let dynamics = synth::reference_loads(&model, &reference)?;
+
+    // Markers, mm: noise drawn in mm, like the shared files.
+    let true_mm: Vec<Vec<[f64; 3]>> = reference
+        .markers
+        .iter()
+        .map(|f| f.iter().map(|p| p.map(|x| x * 1000.0)).collect())
+        .collect();
+    let noisy_mm = synth::add_noise(&true_mm, args.noise_mm, args.seed)?;
+
+    let out = &args.out;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let path = |name: &str| out.join(name);
+    let time = reference.time();
+
+    for (name, m) in [
+        ("markers_true.trc", &true_mm),
+        ("markers_noisy.trc", &noisy_mm),
+    ] {
+        let p = path(name);
+        formats::trc::write(&p, &trial_mm(&reference, m, motion.rate_hz))
+            .with_context(|| format!("writing {}", p.display()))?;
+    }
+
+    // Applied force in OpenSim's external-loads layout (force N, point m).
+    let f = &reference.force;
+    let mut labels = vec!["time".to_string()];
+    for s in ["vx", "vy", "vz", "px", "py", "pz"] {
+        labels.push(format!("{}_{s}", f.name));
+    }
+    let rows: Vec<Vec<f64>> = (0..time.len())
+        .map(|k| {
+            let (v, p) = (f.force[k], f.point[k]);
+            vec![time[k], v[0], v[1], v[2], p[0], p[1], p[2]]
+        })
+        .collect();
+    let mut mot = table(labels, &rows)?;
+    mot.in_degrees = Some(false);
+    let p = path("external_forces.mot");
+    formats::mot::write(&p, &mot).with_context(|| format!("writing {}", p.display()))?;
+
+    // Truth tables.
+    let j = &reference.joints;
+    let nj = model.joints.len();
+    let mut labels = vec!["time".to_string()];
+    for prefix in ["q", "qd", "qdd"] {
+        labels.extend((1..=nj).map(|k| format!("{prefix}{k}")));
+    }
+    let rows: Vec<Vec<f64>> = (0..time.len())
+        .map(|k| [&[time[k]][..], &j.q[k], &j.qd[k], &j.qdd[k]].concat())
+        .collect();
+    write_csv(&path("truth_joints.csv"), labels, &rows)?;
+
+    let n = &reference.natural;
+    let rows: Vec<Vec<f64>> = (0..time.len())
+        .map(|k| synth::natural_row(time[k], &n.q[k], &n.qd[k], &n.qdd[k]))
+        .collect();
+    write_csv(
+        &path("truth_natural.csv"),
+        natcoord::natural_csv_header(&model),
+        &rows,
+    )?;
+
+    let (labels, rows) = synth::loads_table(&model, time, &dynamics);
+    write_csv(&path("truth_loads.csv"), labels, &rows)?;
+
+    println!(
+        "kinecon synth: {} frames at {} Hz ({} s), {} markers, noise σ = {} mm (seed {}) → {}",
+        time.len(),
+        motion.rate_hz,
+        motion.duration_s,
+        reference.marker_names.len(),
+        args.noise_mm,
+        args.seed,
+        out.display()
+    );
+    for name in [
+        "markers_noisy.trc",
+        "markers_true.trc",
+        "external_forces.mot",
+        "truth_natural.csv",
+        "truth_loads.csv",
+        "truth_joints.csv",
+    ] {
+        println!("  {}", path(name).display());
+    }
+    Ok(())
 }
