@@ -77,7 +77,7 @@ pub enum Baseline {
         end: usize,
     },
     /// Use FORCE_PLATFORM:ZERO (first and last point frame, 1-based) when it names a range
-    /// (ZERO[1] >= ZERO[0] >= 1); otherwise no zeroing.
+    /// (`ZERO[1] >= ZERO[0] >= 1`); otherwise no zeroing.
     ZeroParameter,
 }
 

@@ -1,5 +1,5 @@
 //! CSV tables: one header row, comma separated, `time` (usually) first: [`read`], [`parse`],
-//! [`write`]. Empty fields and `NaN` read as NaN; NaN is written as `NaN`.
+//! [`write()`]. Empty fields and `NaN` read as NaN; NaN is written as `NaN`.
 
 use crate::{FormatError, Table};
 use std::path::Path;

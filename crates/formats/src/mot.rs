@@ -1,4 +1,4 @@
-//! OpenSim MOT and STO tables: [`read`], [`parse`], [`write`].
+//! OpenSim MOT and STO tables: [`read`], [`parse`], [`write()`].
 //!
 //! Layout:
 //!

@@ -1,4 +1,4 @@
-//! TRC marker files (OpenSim 4 dialect): [`read`], [`parse`], [`write`].
+//! TRC marker files (OpenSim 4 dialect): [`read`], [`parse`], [`write()`].
 //!
 //! Layout (tab separated):
 //!
@@ -302,7 +302,7 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
         let _ = write!(s, "\t{l}\t\t");
     }
     s.push('\n');
-    s.push_str("\t");
+    s.push('\t');
     for j in 1..=m {
         let _ = write!(s, "\tX{j}\tY{j}\tZ{j}");
     }
