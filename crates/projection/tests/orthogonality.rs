@@ -1,0 +1,106 @@
+//! Property tests: the position correction is W-orthogonal to the tangent space.
+//!
+//! Each Newton step is the W-minimal-norm solution of the linearised constraints, so it is
+//! *exactly* W-orthogonal to null(C_q) at the point where it starts. The total correction
+//! q* − q⁰ is W-orthogonal to null(C_q(q*)) up to a defect that vanishes with the size of
+//! the correction (the Jacobian turns by O(|Δq|) along the way): the relative defect
+//! |Δqᵀ W t| / (|Δq|_W |t|_W) must shrink in proportion to the perturbation.
+
+mod common;
+use natcoord::Model;
+use projection::*;
+use proptest::prelude::*;
+
+const N: usize = 48;
+
+/// max over a null-space basis of |Δqᵀ W t| / (|Δq|_W |t|_W).
+fn defect(model: &Model, metric: &Metric, at: &[f64], dq: &[f64]) -> f64 {
+    let ns = common::null_space(model, at);
+    let mut tmp = vec![0.0; N];
+    let dn = metric.inner(dq, dq, &mut tmp).sqrt();
+    let mut worst = 0.0f64;
+    for k in 0..ns.ncols() {
+        let t: Vec<f64> = ns.column(k).iter().copied().collect();
+        let tn = metric.inner(&t, &t, &mut tmp).sqrt();
+        worst = worst.max(metric.inner(dq, &t, &mut tmp).abs() / (dn * tn));
+    }
+    worst
+}
+
+fn kinds() -> Vec<MetricKind> {
+    vec![
+        MetricKind::Identity,
+        MetricKind::Unit { ell: 0.1 },
+        MetricKind::Mass,
+        MetricKind::Markers {
+            regularization: DEFAULT_MARKER_REGULARIZATION,
+        },
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    #[test]
+    fn correction_is_w_orthogonal_to_the_tangent_space(
+        frame in 0usize..201,
+        seed in any::<u64>(),
+        amp in 1e-4f64..3e-3,
+        kind in 0usize..4,
+        chord in 0usize..3,
+    ) {
+        let model = common::model();
+        let truth = common::truth_natural();
+        let kind = kinds()[kind].clone();
+        let metric = Metric::new(&model, &kind).expect("metric");
+        let mut rng = common::Normal::new(seed);
+        let dir: Vec<f64> = (0..N).map(|_| rng.sample()).collect();
+        let s = ProjectionSettings { metric: kind, chord_steps: chord, ..Default::default() };
+        let mut ws = Workspace::new(&model);
+        let mut rel = Vec::new();
+        for a in [amp, amp / 8.0] {
+            let q0: Vec<f64> = truth[frame].q.iter().zip(&dir).map(|(x, d)| x + a * d).collect();
+            // (1) the first Newton step, exactly orthogonal at its starting point
+            let one = ProjectionSettings { max_iterations: 1, chord_steps: 0, ..s.clone() };
+            let mut q1 = q0.clone();
+            project_position_frame(&model, &metric, &one, &mut q1, &mut ws);
+            let d1: Vec<f64> = q1.iter().zip(&q0).map(|(x, y)| x - y).collect();
+            let first = defect(&model, &metric, &q0, &d1);
+            prop_assert!(first < 1e-9, "first step defect {first:e}");
+            // (2) the converged correction
+            let mut q = q0.clone();
+            let rep = project_position_frame(&model, &metric, &s, &mut q, &mut ws);
+            prop_assert!(rep.is_ok() && rep.max_violation_after < 1e-10, "{rep:?}");
+            let dq: Vec<f64> = q.iter().zip(&q0).map(|(x, y)| x - y).collect();
+            rel.push(defect(&model, &metric, &q, &dq));
+        }
+        // first-order orthogonality: an 8 times smaller perturbation has an (about 8
+        // times) smaller relative defect — at least 4 times smaller here.
+        prop_assert!(rel[1] <= rel[0] / 4.0 + 1e-9, "defects {rel:?}");
+    }
+}
+
+#[test]
+fn tiny_corrections_are_orthogonal_to_high_accuracy() {
+    let model = common::model();
+    let truth = common::truth_natural();
+    let mut rng = common::Normal::new(41);
+    for kind in kinds() {
+        let metric = Metric::new(&model, &kind).expect("metric");
+        let s = ProjectionSettings {
+            metric: kind.clone(),
+            tolerance: 1e-14,
+            ..Default::default()
+        };
+        let mut ws = Workspace::new(&model);
+        for f in truth.iter().step_by(25) {
+            let q0: Vec<f64> = f.q.iter().map(|x| x + 1e-6 * rng.sample()).collect();
+            let mut q = q0.clone();
+            assert!(project_position_frame(&model, &metric, &s, &mut q, &mut ws).is_ok());
+            let dq: Vec<f64> = q.iter().zip(&q0).map(|(x, y)| x - y).collect();
+            let d = defect(&model, &metric, &q, &dq);
+            // curvature (≲ 10 m⁻¹ for unit vectors) × |Δq| (~ 1e-5) — far below 1e-3
+            assert!(d < 1e-3, "{kind:?}: {d:e}");
+        }
+    }
+}
