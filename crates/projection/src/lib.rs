@@ -52,6 +52,10 @@
 //! # Ok::<(), natcoord::ModelError>(())
 //! ```
 
+// `!(a > b)` is deliberate: it is true for NaN. Index loops are the clearest form of the
+// triangular kernels.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 pub mod error;
 pub mod metric;
 pub mod project;

@@ -316,7 +316,7 @@ fn results_do_not_depend_on_the_thread_count_and_match_the_serial_and_dense_path
             let mut q = q0.clone();
             let reps = project_positions(&model, &metric, &s, &mut q);
             let mut qd: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
-            let mut qdd: Vec<f64> = (0..q.len()).map(|i| ((i % 5) as f64 - 2.0)).collect();
+            let mut qdd: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
             let rr = project_rates(&model, &metric, &q, &mut qd, &mut qdd);
             (q, reps, qd, qdd, rr)
         })
