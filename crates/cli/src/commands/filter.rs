@@ -148,8 +148,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             for m in 0..nm {
                 for axis in 0..3 {
                     let sig = &outputs[3 * m + axis].signal;
-                    for f in 0..nf {
-                        trial.positions[f * nm + m][axis] = sig[f];
+                    for (f, &v) in sig.iter().enumerate().take(nf) {
+                        trial.positions[f * nm + m][axis] = v;
                     }
                 }
             }
@@ -206,7 +206,7 @@ fn csv_rate(table: &formats::Table, input: &str) -> anyhow::Result<f64> {
     }
     let n = t.len();
     let dt = (t[n - 1] - t[0]) / (n - 1) as f64;
-    if !(dt > 0.0) {
+    if dt.is_nan() || dt <= 0.0 {
         bail!("{input}: time must increase");
     }
     for i in 1..n {
