@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 mod commands;
+use cli as _;
 
 /// kinecon — kinematically consistent inverse dynamics in natural coordinates.
 #[derive(Parser, Debug)]

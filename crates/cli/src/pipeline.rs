@@ -1,0 +1,658 @@
+//! The whole method on one trial: markers → measured coordinates → smoothing → parameters →
+//! projection (positions, velocities, accelerations) → inverse dynamics, and beside it the
+//! filtered-only baseline (the same smoothing, no projection).
+//!
+//! Two orders of operations are available (docs/ACCURACY.md compares them):
+//! * `filter_then_project` — the paper: smooth the measured coordinates, estimate the
+//!   parameters, project every frame (eq. 20), differentiate the corrected positions, project
+//!   the rates (eqs. 21–22);
+//! * `project_then_smooth` — first project the raw measured coordinates in the marker metric
+//!   (inverse kinematics in natural coordinates: the markers move least), then smooth the
+//!   consistent coordinates, then project positions and rates again.
+
+use filter::{Cutoff, FilterSettings, SplineSettings};
+use invdyn::{ExternalForceSeries, InvDynSettings, TrialDynamics};
+use natcoord::{BodyFit, MarkerMap, Model};
+use projection::{FrameReport, FrameStatus, Metric, MetricKind, ProjectionSettings, RatesReport};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Errors of the pipeline (each names what went wrong).
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// Settings out of range.
+    #[error("invalid settings: {0}")]
+    Settings(String),
+    /// The trial is too short for the chosen smoothing.
+    #[error("the trial has {frames} frames; {needed} are needed ({why})")]
+    TooShort {
+        /// Frames in the trial.
+        frames: usize,
+        /// Frames needed.
+        needed: usize,
+        /// Why.
+        why: String,
+    },
+    /// A filtering error.
+    #[error("filtering {what}: {source}")]
+    Filter {
+        /// Which signal.
+        what: String,
+        /// Cause.
+        source: filter::FilterError,
+    },
+    /// A projection error.
+    #[error("projection: {0}")]
+    Projection(#[from] projection::ProjectionError),
+    /// An inverse-dynamics error.
+    #[error("inverse dynamics: {0}")]
+    InvDyn(#[from] invdyn::InvDynError),
+}
+
+/// Which order of operations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sequence {
+    /// The paper: smooth, then project.
+    FilterThenProject,
+    /// Inverse kinematics (marker-metric projection) first, then smooth, then project.
+    ProjectThenSmooth,
+}
+
+/// How the coordinates are smoothed (and differentiated).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Smoother {
+    /// Zero-phase Butterworth (SciPy's filtfilt), then finite differences.
+    Butterworth {
+        /// Filter settings (cutoff, order, padding).
+        filter: FilterSettings,
+        /// Differentiation stencil.
+        derivative: filter::Method,
+    },
+    /// Quintic smoothing spline (Kalman/RTS), smoothing chosen by maximum likelihood per
+    /// coordinate; positions, rates and accelerations come from the spline itself.
+    Spline(SplineSettings),
+}
+
+/// Where the constants of the rigid-body and joint equations come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParameterSource {
+    /// The model file's reference configuration (as OpenSim uses its scaled model).
+    Model,
+    /// Averaged over the trial's measured coordinates (the paper, eq. 9).
+    Estimated,
+}
+
+/// Every setting of `process`, written resolved into report.json.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ProcessSettings {
+    /// Order of operations.
+    pub sequence: Sequence,
+    /// Smoothing of the coordinates (also used by the filtered-only baseline).
+    pub smoother: Smoother,
+    /// Source of the constraint constants.
+    pub parameters: ParameterSource,
+    /// Metric of the inverse-kinematics projection (`project_then_smooth` only).
+    pub ik_metric: MetricKind,
+    /// The final position projection and the rate projections.
+    pub projection: ProjectionSettings,
+    /// Longest marker gap (frames) filled by a cubic spline before anything else; longer
+    /// gaps leave their frames empty and flagged (default 10).
+    pub max_gap_frames: usize,
+    /// Inverse dynamics.
+    pub invdyn: InvDynSettings,
+}
+
+impl Default for ProcessSettings {
+    fn default() -> Self {
+        ProcessSettings {
+            sequence: Sequence::ProjectThenSmooth,
+            smoother: Smoother::Spline(SplineSettings {
+                smoothing_factor: DEFAULT_SPLINE_SMOOTHING_FACTOR,
+                ..SplineSettings::default()
+            }),
+            parameters: ParameterSource::Estimated,
+            ik_metric: MetricKind::Markers {
+                regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+            },
+            projection: ProjectionSettings {
+                metric: MetricKind::Markers {
+                    regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+                },
+                ..ProjectionSettings::default()
+            },
+            max_gap_frames: 10,
+            invdyn: InvDynSettings::default(),
+        }
+    }
+}
+
+/// Default extra smoothing of the spline over its likelihood optimum (docs/ACCURACY.md).
+pub const DEFAULT_SPLINE_SMOOTHING_FACTOR: f64 = 30.0;
+
+impl ProcessSettings {
+    /// The paper's pipeline: Butterworth order 4 at `cutoff_hz`, filter then project, with
+    /// the given metric, parameters estimated, central differences.
+    pub fn paper(cutoff_hz: f64, metric: MetricKind) -> Self {
+        ProcessSettings {
+            sequence: Sequence::FilterThenProject,
+            smoother: Smoother::Butterworth {
+                filter: FilterSettings {
+                    cutoff: Cutoff::Hz(cutoff_hz),
+                    ..FilterSettings::default()
+                },
+                derivative: filter::Method::Central,
+            },
+            parameters: ParameterSource::Estimated,
+            projection: ProjectionSettings {
+                metric,
+                ..ProjectionSettings::default()
+            },
+            ..ProcessSettings::default()
+        }
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        let e = |m: String| PipelineError::Settings(m);
+        match &self.smoother {
+            Smoother::Butterworth { filter, .. } => {
+                filter.validate().map_err(|x| e(x.to_string()))?
+            }
+            Smoother::Spline(s) => s.validate().map_err(e)?,
+        }
+        self.ik_metric.validate()?;
+        self.projection.validate()?;
+        self.invdyn.validate()?;
+        Ok(())
+    }
+}
+
+/// A trial as the pipeline needs it: model-ordered markers in metres.
+#[derive(Clone, Debug)]
+pub struct TrialInput {
+    /// Sampling rate, Hz.
+    pub rate_hz: f64,
+    /// Time of each frame, s (rebuilt from the frame number and the rate).
+    pub time: Vec<f64>,
+    /// frames × model markers, metres, NaN = missing.
+    pub markers: Vec<[f64; 3]>,
+    /// External forces (already mapped to bodies).
+    pub forces: Vec<ExternalForceSeries>,
+}
+
+/// Positions, velocities and accelerations, frames × n each.
+#[derive(Clone, Debug, Default)]
+pub struct Kinematics {
+    /// q.
+    pub q: Vec<f64>,
+    /// q̇.
+    pub qd: Vec<f64>,
+    /// q̈.
+    pub qdd: Vec<f64>,
+}
+
+/// What was done with the gaps of one marker.
+#[derive(Clone, Debug, Serialize)]
+pub struct MarkerGaps {
+    /// Marker name.
+    pub marker: String,
+    /// Frames filled by the spline.
+    pub filled_frames: usize,
+    /// Frames left empty (gap too long, or at the trial ends).
+    pub missing_frames: usize,
+}
+
+/// The estimated or model parameters.
+#[derive(Clone, Debug, Serialize)]
+pub struct ParameterReport {
+    /// Where they come from.
+    pub source: ParameterSource,
+    /// Segment length |r_j − r_i| per body, m.
+    pub lengths: Vec<(String, f64)>,
+    /// Every constraint constant with its label.
+    pub constants: Vec<(String, f64)>,
+}
+
+/// How one coordinate was smoothed.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelSmoothing {
+    /// Coordinate name, e.g. `B2_u_x`.
+    pub coordinate: String,
+    /// Spline: log₁₀ of the smoothing ratio used; Butterworth: the cutoff, Hz.
+    pub value: f64,
+    /// Spline: estimated noise standard deviation of the coordinate.
+    pub noise_sd: Option<f64>,
+}
+
+/// Everything the pipeline produced.
+#[derive(Debug)]
+pub struct Outcome {
+    /// The settings used.
+    pub settings: ProcessSettings,
+    /// Frame times.
+    pub time: Vec<f64>,
+    /// The raw measured coordinates (eq. 19).
+    pub measured: Vec<f64>,
+    /// Corrected kinematics.
+    pub corrected: Kinematics,
+    /// Filtered-only kinematics (same smoothing, no projection).
+    pub baseline: Kinematics,
+    /// The model with the constants used.
+    pub model: Model,
+    /// Parameters used.
+    pub parameters: ParameterReport,
+    /// Per-frame inverse-kinematics projection (`project_then_smooth`).
+    pub ik_reports: Vec<FrameReport>,
+    /// Per-frame final position projection.
+    pub position_reports: Vec<FrameReport>,
+    /// Per-frame rate projections.
+    pub rate_reports: Vec<RatesReport>,
+    /// Inverse dynamics on the corrected kinematics.
+    pub loads: TrialDynamics,
+    /// Inverse dynamics on the filtered-only kinematics.
+    pub baseline_loads: TrialDynamics,
+    /// Marker gaps.
+    pub gaps: Vec<MarkerGaps>,
+    /// Frames without enough markers for every body (left empty).
+    pub flagged_frames: Vec<usize>,
+    /// Smoothing per coordinate.
+    pub smoothing: Vec<ChannelSmoothing>,
+    /// Seconds per stage.
+    pub timings: Vec<(String, f64)>,
+}
+
+fn coordinate_names(model: &Model) -> Vec<String> {
+    model
+        .bodies
+        .iter()
+        .flat_map(|b| {
+            natcoord::COORD_NAMES
+                .iter()
+                .map(move |c| format!("{}_{c}", b.name))
+        })
+        .collect()
+}
+
+/// Column k of a frames × n array.
+fn column(a: &[f64], n: usize, k: usize) -> Vec<f64> {
+    a.chunks(n).map(|r| r[k]).collect()
+}
+
+fn set_column(a: &mut [f64], n: usize, k: usize, v: &[f64]) {
+    for (r, x) in a.chunks_mut(n).zip(v) {
+        r[k] = *x;
+    }
+}
+
+/// Smooths every coordinate of `q` (frames × n): returns (q, q̇, q̈) and per-channel info.
+fn smooth_all(
+    q: &[f64],
+    n: usize,
+    dt: f64,
+    rate: f64,
+    smoother: &Smoother,
+    names: &[String],
+) -> Result<(Kinematics, Vec<ChannelSmoothing>), PipelineError> {
+    let frames = q.len() / n;
+    let channels: Vec<Vec<f64>> = (0..n).map(|k| column(q, n, k)).collect();
+    let mut out = Kinematics {
+        q: vec![f64::NAN; q.len()],
+        qd: vec![f64::NAN; q.len()],
+        qdd: vec![f64::NAN; q.len()],
+    };
+    let mut info = Vec::with_capacity(n);
+    match smoother {
+        Smoother::Spline(s) => {
+            let res: Vec<Option<filter::Smoothed>> = channels
+                .par_iter()
+                .map(|c| filter::smooth_spline(c, dt, s))
+                .collect();
+            for (k, r) in res.into_iter().enumerate() {
+                let Some(r) = r else {
+                    return Err(PipelineError::TooShort {
+                        frames,
+                        needed: 5,
+                        why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
+                    });
+                };
+                set_column(&mut out.q, n, k, &r.value);
+                set_column(&mut out.qd, n, k, &r.rate);
+                set_column(&mut out.qdd, n, k, &r.accel);
+                info.push(ChannelSmoothing {
+                    coordinate: names[k].clone(),
+                    value: r.log_lambda,
+                    noise_sd: Some(r.noise_sd),
+                });
+            }
+        }
+        Smoother::Butterworth {
+            filter: fs,
+            derivative,
+        } => {
+            let outs = filter::filter_channels_parallel(&channels, rate, fs).map_err(|e| {
+                PipelineError::Filter {
+                    what: "coordinates".into(),
+                    source: e,
+                }
+            })?;
+            for (k, o) in outs.into_iter().enumerate() {
+                let d1 = deriv_nan(&o.signal, dt, 1, *derivative, &names[k])?;
+                let d2 = deriv_nan(&o.signal, dt, 2, *derivative, &names[k])?;
+                set_column(&mut out.q, n, k, &o.signal);
+                set_column(&mut out.qd, n, k, &d1);
+                set_column(&mut out.qdd, n, k, &d2);
+                info.push(ChannelSmoothing {
+                    coordinate: names[k].clone(),
+                    value: o.cutoff_hz.unwrap_or(f64::NAN),
+                    noise_sd: None,
+                });
+            }
+        }
+    }
+    Ok((out, info))
+}
+
+/// Derivative of a signal that may hold NaN runs: each finite segment separately.
+fn deriv_nan(
+    x: &[f64],
+    dt: f64,
+    order: usize,
+    method: filter::Method,
+    name: &str,
+) -> Result<Vec<f64>, PipelineError> {
+    let mut out = vec![f64::NAN; x.len()];
+    let mut k = 0;
+    while k < x.len() {
+        if !x[k].is_finite() {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < x.len() && x[k].is_finite() {
+            k += 1;
+        }
+        let seg = &x[start..k];
+        match filter::derivative(seg, dt, order, method) {
+            Ok(d) => out[start..k].copy_from_slice(&d),
+            Err(filter::FilterError::TooShortForStencil { .. }) => {} // stays NaN
+            Err(e) => {
+                return Err(PipelineError::Filter {
+                    what: format!("derivative of {name}"),
+                    source: e,
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The minimum number of frames the smoother needs.
+pub fn min_frames(settings: &ProcessSettings) -> usize {
+    match &settings.smoother {
+        Smoother::Spline(_) => 5,
+        Smoother::Butterworth { filter: f, .. } => {
+            let order = f.order.clamp(1, 8);
+            match f.padtype {
+                filter::PadType::None => order * 2 + 2,
+                _ => f.padlen.unwrap_or(3 * (order + 1)) + 1,
+            }
+        }
+    }
+}
+
+/// Runs the whole pipeline on one trial.
+pub fn process_trial(
+    model: &Model,
+    input: &TrialInput,
+    settings: &ProcessSettings,
+) -> Result<Outcome, PipelineError> {
+    settings.validate()?;
+    let mut timings = Vec::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, timings: &mut Vec<(String, f64)>| {
+        timings.push((name.to_string(), clock.elapsed().as_secs_f64()));
+        clock = Instant::now();
+    };
+    let n = model.n_coords();
+    let nm = model.markers.len();
+    let frames = input.time.len();
+    if input.markers.len() != frames * nm {
+        return Err(PipelineError::Settings(format!(
+            "{} marker positions for {frames} frames × {nm} markers",
+            input.markers.len()
+        )));
+    }
+    let needed = min_frames(settings);
+    if frames < needed {
+        return Err(PipelineError::TooShort {
+            frames,
+            needed,
+            why: "the smoothing needs at least this many".into(),
+        });
+    }
+    let dt = 1.0 / input.rate_hz;
+
+    // 1. Gaps: fill short runs per marker coordinate.
+    let policy = filter::GapPolicy {
+        max_gap_frames: settings.max_gap_frames,
+        ..filter::GapPolicy::default()
+    };
+    let mut markers = input.markers.clone();
+    let mut gaps = Vec::with_capacity(nm);
+    for m in 0..nm {
+        let mut filled = 0;
+        let mut missing = 0;
+        for d in 0..3 {
+            let mut ch: Vec<f64> = (0..frames).map(|k| markers[k * nm + m][d]).collect();
+            let rep = filter::gaps::fill_short_gaps(&mut ch, &policy);
+            if d == 0 {
+                filled = rep.interpolated_frames;
+                missing = rep.nan_frames;
+            }
+            for (k, v) in ch.into_iter().enumerate() {
+                markers[k * nm + m][d] = v;
+            }
+        }
+        gaps.push(MarkerGaps {
+            marker: model.markers[m].name.clone(),
+            filled_frames: filled,
+            missing_frames: missing,
+        });
+    }
+    lap("gaps", &mut timings);
+
+    // 2. Measured coordinates (eq. 19).
+    let map = MarkerMap::new(model);
+    let mut measured = vec![0.0; frames * n];
+    let mut flagged = Vec::new();
+    {
+        let mut fits = vec![BodyFit::Missing; model.bodies.len()];
+        for k in 0..frames {
+            map.measured_coordinates(
+                model,
+                &markers[k * nm..(k + 1) * nm],
+                &mut measured[k * n..(k + 1) * n],
+                &mut fits,
+            );
+            if fits.contains(&BodyFit::Missing) {
+                flagged.push(k);
+            }
+        }
+    }
+    lap("measured_coordinates", &mut timings);
+
+    // 3. Parameters.
+    let names = coordinate_names(model);
+    let (model_used, parameters) = parameters_for(model, &measured, n, settings.parameters);
+    lap("parameters", &mut timings);
+
+    // 4. Baseline: smoothing only.
+    let (baseline, baseline_info) =
+        smooth_all(&measured, n, dt, input.rate_hz, &settings.smoother, &names)?;
+    lap("smoothing_measured", &mut timings);
+
+    // 5. Corrected.
+    let final_metric = Metric::new(&model_used, &settings.projection.metric)?;
+    let mut ik_reports = Vec::new();
+    let (mut corrected, smoothing, position_reports) = match settings.sequence {
+        Sequence::FilterThenProject => {
+            let mut k = baseline.clone();
+            let reports = projection::project_positions(
+                &model_used,
+                &final_metric,
+                &settings.projection,
+                &mut k.q,
+            );
+            lap("position_projection", &mut timings);
+            // The paper differentiates the corrected positions.
+            let method = match &settings.smoother {
+                Smoother::Butterworth { derivative, .. } => *derivative,
+                Smoother::Spline(_) => filter::Method::Central,
+            };
+            for c in 0..n {
+                let col = column(&k.q, n, c);
+                set_column(&mut k.qd, n, c, &deriv_nan(&col, dt, 1, method, &names[c])?);
+                set_column(
+                    &mut k.qdd,
+                    n,
+                    c,
+                    &deriv_nan(&col, dt, 2, method, &names[c])?,
+                );
+            }
+            lap("differentiation", &mut timings);
+            (k, baseline_info, reports)
+        }
+        Sequence::ProjectThenSmooth => {
+            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
+            let mut q = measured.clone();
+            let ik_settings = ProjectionSettings {
+                metric: settings.ik_metric.clone(),
+                ..settings.projection.clone()
+            };
+            ik_reports =
+                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            lap("ik_projection", &mut timings);
+            let (mut k, info) = smooth_all(&q, n, dt, input.rate_hz, &settings.smoother, &names)?;
+            lap("smoothing_consistent", &mut timings);
+            let reports = projection::project_positions(
+                &model_used,
+                &final_metric,
+                &settings.projection,
+                &mut k.q,
+            );
+            lap("position_projection", &mut timings);
+            (k, info, reports)
+        }
+    };
+    // Frames without enough markers stay empty.
+    for &k in &flagged {
+        for a in [&mut corrected.q, &mut corrected.qd, &mut corrected.qdd] {
+            a[k * n..(k + 1) * n].fill(f64::NAN);
+        }
+    }
+    let rate_reports = projection::project_rates(
+        &model_used,
+        &final_metric,
+        &corrected.q,
+        &mut corrected.qd,
+        &mut corrected.qdd,
+    );
+    lap("rate_projection", &mut timings);
+
+    // 6. Inverse dynamics, corrected and baseline.
+    let loads_per_frame = ExternalForceSeries::resample(&input.forces, &input.time);
+    let loads = invdyn::inverse_dynamics(
+        &model_used,
+        &settings.invdyn,
+        &corrected.q,
+        &corrected.qd,
+        &corrected.qdd,
+        &loads_per_frame,
+    )?;
+    let mut baseline = baseline;
+    for &k in &flagged {
+        for a in [&mut baseline.q, &mut baseline.qd, &mut baseline.qdd] {
+            a[k * n..(k + 1) * n].fill(f64::NAN);
+        }
+    }
+    let baseline_loads = invdyn::inverse_dynamics(
+        &model_used,
+        &settings.invdyn,
+        &baseline.q,
+        &baseline.qd,
+        &baseline.qdd,
+        &loads_per_frame,
+    )?;
+    lap("inverse_dynamics", &mut timings);
+    Ok(Outcome {
+        settings: settings.clone(),
+        time: input.time.clone(),
+        measured,
+        corrected,
+        baseline,
+        model: model_used,
+        parameters,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+        baseline_loads,
+        gaps,
+        flagged_frames: flagged,
+        smoothing,
+        timings,
+    })
+}
+
+/// The model with the constants from `source`, and their report.
+fn parameters_for(
+    model: &Model,
+    measured: &[f64],
+    n: usize,
+    source: ParameterSource,
+) -> (Model, ParameterReport) {
+    let (m, lengths) = match source {
+        ParameterSource::Model => (
+            model.clone(),
+            model
+                .bodies
+                .iter()
+                .map(|b| b.reference_length())
+                .collect::<Vec<_>>(),
+        ),
+        ParameterSource::Estimated => {
+            let frames = measured
+                .chunks(n)
+                .filter(|r| r.iter().all(|x| x.is_finite()));
+            let est = natcoord::estimate_parameters(model, frames);
+            (model.with_parameters(&est.constants), est.lengths)
+        }
+    };
+    let report = ParameterReport {
+        source,
+        lengths: m
+            .bodies
+            .iter()
+            .zip(&lengths)
+            .map(|(b, l)| (b.name.clone(), *l))
+            .collect(),
+        constants: m
+            .constraints
+            .iter()
+            .map(|c| (c.label.clone(), c.sp.c))
+            .collect(),
+    };
+    (m, report)
+}
+
+/// True when every frame of the corrected kinematics is on the manifold.
+pub fn all_converged(o: &Outcome) -> bool {
+    o.position_reports
+        .iter()
+        .all(|r| r.status == FrameStatus::Converged)
+}
