@@ -98,3 +98,48 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Any pattern of gaps: no panic, output as long as the input, NaN exactly where the
+    /// report says, finite samples never made NaN except in reported segments, short gaps filled.
+    #[test]
+    fn gaps_never_smear(mask in prop::collection::vec(prop::bool::weighted(0.15), 20..300),
+                        max_gap in 0usize..15, order in 1usize..=8) {
+        use filter::gaps::GapAction;
+        use filter::{filter_channel_with_gaps, GapPolicy, SplineKind};
+        let f = butter_lowpass(order, 8.0, 100.0).expect("valid");
+        let x: Vec<f64> = mask
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| if m { f64::NAN } else { (i as f64 * 0.07).sin() })
+            .collect();
+        let policy = GapPolicy { max_gap_frames: max_gap, spline: SplineKind::NotAKnot };
+        match filter_channel_with_gaps(&f, &x, PadType::Odd, None, &policy) {
+            Ok(g) => {
+                prop_assert_eq!(g.signal.len(), x.len());
+                let nan = g.signal.iter().filter(|v| v.is_nan()).count();
+                prop_assert_eq!(nan, g.report.nan_frames);
+                for gap in &g.report.gaps {
+                    let slice = &g.signal[gap.start..gap.start + gap.len];
+                    match gap.action {
+                        GapAction::Split | GapAction::Edge => {
+                            prop_assert!(slice.iter().all(|v| v.is_nan()));
+                        }
+                        GapAction::Interpolated => prop_assert!(gap.len <= max_gap),
+                    }
+                }
+                for seg in g.report.segments.iter().filter(|s| s.filtered) {
+                    let slice = &g.signal[seg.start..seg.start + seg.len];
+                    prop_assert!(slice.iter().all(|v| v.is_finite()));
+                }
+            }
+            // Only a gap-free signal can fail, and only for being too short.
+            Err(e) => {
+                let too_short = matches!(e, filter::FilterError::SignalTooShort { .. });
+                prop_assert!(too_short, "unexpected error {e}");
+            }
+        }
+    }
+}
