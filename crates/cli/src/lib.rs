@@ -6,6 +6,9 @@
 //! [`accuracy`] compares results with a known truth.
 
 pub mod accuracy;
+pub mod io;
 pub mod pipeline;
+pub mod plots;
+pub mod report;
 
 pub use pipeline::{process_trial, Outcome, ProcessSettings, TrialInput};

@@ -1,10 +1,98 @@
-//! `kinecon demo`: not written yet — running it fails with a clear message.
+//! `kinecon demo`: the built-in reference end to end. The four-DOF mechanism of
+//! `shared/bench/four_dof/SPEC.md` (`synth::four_dof_model()`, `synth::Motion::default()`)
+//! is generated exactly (`synth::generate`), σ = 3 mm Gaussian noise is added to the markers
+//! (`synth::add_noise`, seed 20261212), and the noisy trial goes through `kinecon process`
+//! with the default settings against the exact truth.
+//!
+//! `DIR/input/` holds the synthetic inputs and the truth (`model.json`, `markers_noisy.trc`,
+//! `markers_true.trc`, `external_forces.mot`, `truth_natural.csv`, `truth_loads.csv`,
+//! `truth_joints.csv`) so `process` can be rerun on them; `DIR/` holds everything `process`
+//! writes. The accuracy tables (RMS errors against the truth, filtered-only vs corrected,
+//! interior and all frames) go to standard output.
 
-/// Arguments of `kinecon demo` (none yet).
+use anyhow::{bail, Context};
+use std::path::PathBuf;
+
+/// Noise of the demo, mm.
+pub const NOISE_MM: f64 = 3.0;
+/// Seed of the demo's noise.
+pub const SEED: u64 = 20261212;
+
+/// Arguments of `kinecon demo`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Output directory (created if needed).
+    #[arg(long, short = 'o', default_value = "kinecon-demo")]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon demo` is not implemented yet")
+/// Runs `kinecon demo`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let input = args.out.join("input");
+    std::fs::create_dir_all(&input)
+        .with_context(|| format!("cannot create the output directory {}", input.display()))?;
+
+    // The synthetic inputs and the truth, exactly as `kinecon synth` writes them.
+    println!(
+        "kinecon demo: the four-DOF reference (SPEC motion, 201 frames at 100 Hz) with σ = {NOISE_MM} mm marker noise (seed {SEED})"
+    );
+    super::synth::run(super::synth::Args {
+        out: input.clone(),
+        noise_mm: NOISE_MM,
+        seed: SEED,
+        rate: None,
+        duration: None,
+        motion: None,
+    })
+    .context("writing the synthetic inputs")?;
+    let model_path = input.join("model.json");
+    cli::io::write_text(&model_path, synth::FOUR_DOF_MODEL_JSON, &[])?;
+    println!("  {}", model_path.display());
+
+    let pargs = super::process::Args {
+        model: model_path.clone(),
+        markers: input.join("markers_noisy.trc"),
+        forces: Some(input.join("external_forces.mot")),
+        cutoff_hz: None,
+        order: None,
+        metric: None,
+        settings: None,
+        parameters: None,
+        sequence: None,
+        max_gap_frames: None,
+        truth: Some(input.clone()),
+        trim_s: 0.1,
+        out: args.out.clone(),
+        quiet: args.quiet,
+        no_plots: false,
+    };
+    let p = super::process::execute(&pargs)?;
+    for n in &p.notes {
+        eprintln!("note: {n}");
+    }
+    println!();
+    print!("{}", super::process::summary(&p, &args.out));
+    let Some(c) = &p.comparison else {
+        bail!("internal: no comparison against the truth");
+    };
+    let beats_int =
+        cli::report::corrected_beats_filtered(&c.filtered_interior, &c.corrected_interior);
+    let beats_all = cli::report::corrected_beats_filtered(&c.filtered_all, &c.corrected_all);
+    println!(
+        "\ncorrected beats filtered-only on every figure: interior {}, all frames {}",
+        if beats_int { "yes" } else { "NO" },
+        if beats_all { "yes" } else { "NO" }
+    );
+    println!(
+        "\nrerun: kinecon process --model {} --markers {} --forces {} --truth {} --out {}",
+        model_path.display(),
+        input.join("markers_noisy.trc").display(),
+        input.join("external_forces.mot").display(),
+        input.display(),
+        args.out.join("rerun").display()
+    );
+    Ok(())
 }

@@ -1,10 +1,159 @@
-//! `kinecon invdyn`: not written yet — running it fails with a clear message.
+//! `kinecon invdyn`: inverse dynamics (eq. 24, or the null-space formulation) from given
+//! natural coordinates, velocities and accelerations in the layout of `truth_natural.csv`,
+//! with optional external forces (OpenSim external-loads MOT).
+//!
+//! Writes `DIR/joint_loads.csv` (layout of `truth_loads.csv`: `invdyn::loads_header`) and
+//! `DIR/residuals.csv`: per frame `solved` (1/0) and the residuals of
+//! `invdyn::FrameDynamics::residuals` — equations of motion, positions |C|, velocities
+//! |C_q q̇|, accelerations |C_q q̈ − Q_d|.
 
-/// Arguments of `kinecon invdyn` (none yet).
+use anyhow::{bail, Context};
+use invdyn::{ExternalForceSeries, Formulation, InvDynSettings, NullSpaceMethod};
+use std::path::{Path, PathBuf};
+
+/// Arguments of `kinecon invdyn`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// The model file (JSON).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Coordinates, velocities and accelerations (CSV in the layout of truth_natural.csv).
+    #[arg(long)]
+    pub kinematics: PathBuf,
+    /// External forces (OpenSim external-loads MOT), matched to the model's `forces` names.
+    #[arg(long)]
+    pub forces: Option<PathBuf>,
+    /// physical (default: reactions and torques from the square system with joint drivers)
+    /// or null_space (the paper's split; torques only are physical).
+    #[arg(long, default_value = "physical", value_parser = parse_formulation)]
+    pub formulation: Formulation,
+    /// Null-space basis for --formulation null_space: svd or qr.
+    #[arg(long, default_value = "svd", value_parser = parse_null_space)]
+    pub null_space: NullSpaceMethod,
+    /// Output directory (created if needed).
+    #[arg(long, short = 'o')]
+    pub out: PathBuf,
+}
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon invdyn` is not implemented yet")
+fn parse_formulation(s: &str) -> Result<Formulation, String> {
+    match s.trim().to_ascii_lowercase().replace('-', "_").as_str() {
+        "physical" => Ok(Formulation::Physical),
+        "null_space" | "nullspace" => Ok(Formulation::NullSpace),
+        o => Err(format!("expected physical or null_space, got `{o}`")),
+    }
+}
+
+fn parse_null_space(s: &str) -> Result<NullSpaceMethod, String> {
+    serde_json::from_value(serde_json::Value::String(s.trim().to_ascii_lowercase()))
+        .map_err(|_| format!("expected svd or qr, got `{s}`"))
+}
+
+/// Runs `kinecon invdyn`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let model = cli::io::read_model(&args.model)?;
+    let (time, kin) = cli::io::read_kinematics(&args.kinematics, &model)?;
+    if time.is_empty() {
+        bail!("{}: no data rows", args.kinematics.display());
+    }
+    let forces: Vec<ExternalForceSeries> = match &args.forces {
+        Some(p) => cli::io::read_forces(&model, p)?,
+        None => {
+            if !model.forces.is_empty() {
+                eprintln!(
+                    "note: no --forces: the model's external force(s) {} are taken as zero",
+                    model
+                        .forces
+                        .iter()
+                        .map(|f| f.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+            Vec::new()
+        }
+    };
+    let settings = InvDynSettings {
+        formulation: args.formulation,
+        null_space: args.null_space,
+        ..InvDynSettings::default()
+    };
+    let loads = ExternalForceSeries::resample(&forces, &time);
+    let dynamics = invdyn::inverse_dynamics(&model, &settings, &kin.q, &kin.qd, &kin.qdd, &loads)
+        .with_context(|| format!("inverse dynamics of {}", args.kinematics.display()))?;
+
+    let mut inputs: Vec<&Path> = vec![&args.model, &args.kinematics];
+    if let Some(f) = &args.forces {
+        inputs.push(f);
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
+    let p_loads = args.out.join("joint_loads.csv");
+    cli::io::write_csv(
+        &p_loads,
+        &invdyn::loads_header(&model),
+        &cli::io::loads_rows(&model, &time, &dynamics),
+        &inputs,
+    )?;
+    let header: Vec<String> = [
+        "time",
+        "solved",
+        "equations_of_motion",
+        "position",
+        "velocity",
+        "acceleration",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows: Vec<Vec<f64>> = time
+        .iter()
+        .zip(&dynamics.frames)
+        .map(|(&t, f)| {
+            let r = &f.residuals;
+            vec![
+                t,
+                if f.status == invdyn::DynStatus::Solved {
+                    1.0
+                } else {
+                    0.0
+                },
+                r.equations_of_motion,
+                r.position,
+                r.velocity,
+                r.acceleration,
+            ]
+        })
+        .collect();
+    let p_res = args.out.join("residuals.csv");
+    cli::io::write_csv(&p_res, &header, &rows, &inputs)?;
+
+    let solved = dynamics
+        .frames
+        .iter()
+        .filter(|f| f.status == invdyn::DynStatus::Solved)
+        .count();
+    let max = |g: fn(&invdyn::FrameResiduals) -> f64| {
+        dynamics
+            .frames
+            .iter()
+            .map(|f| g(&f.residuals))
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max)
+    };
+    println!(
+        "kinecon invdyn: {} frames, {solved} solved ({:?} formulation), {} external force(s)",
+        time.len(),
+        args.formulation,
+        forces.len()
+    );
+    println!(
+        "  largest residuals: equations of motion {:.2e}, |C| {:.2e}, |C_q q̇| {:.2e}, |C_q q̈ − Q_d| {:.2e}",
+        max(|r| r.equations_of_motion),
+        max(|r| r.position),
+        max(|r| r.velocity),
+        max(|r| r.acceleration)
+    );
+    println!("  {}", p_loads.display());
+    println!("  {}", p_res.display());
+    Ok(())
 }

@@ -1,10 +1,549 @@
-//! `kinecon process`: not written yet — running it fails with a clear message.
+//! `kinecon process`: one marker trial through the whole method — markers → measured
+//! coordinates → gap filling → smoothing → parameters → position projection →
+//! differentiation → velocity and acceleration projection → inverse dynamics — and, on the
+//! same data, the filtered-only baseline (`cli::pipeline::process_trial`).
+//!
+//! Writes into `--out DIR`: `markers_corrected.trc`, `kinematics.csv` (layout of
+//! `truth_natural.csv`), `joint_loads.csv` (layout of `truth_loads.csv`),
+//! `filtered_only/kinematics.csv`, `filtered_only/joint_loads.csv`, `report.json`
+//! (`cli::report`) and `plots/*.svg` (`cli::plots`). Every file is written whole (temporary
+//! file + rename) and never over an input.
+//!
+//! Settings: `ProcessSettings::default()`, or the file given by `--settings`, then the
+//! options given on the command line on top (`--cutoff-hz`/`--order` select the Butterworth
+//! smoother and, unless `--sequence` says otherwise, the paper's filter-then-project order).
 
-/// Arguments of `kinecon process` (none yet).
-#[derive(clap::Args, Debug)]
-pub struct Args {}
+use anyhow::{bail, Context};
+use cli::accuracy::{compare, Comparison, Truth};
+use cli::pipeline::{process_trial, Outcome, ParameterSource, ProcessSettings, Sequence, Smoother};
+use filter::{Cutoff, FilterSettings};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use projection::MetricKind;
+use serde_json::json;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon process` is not implemented yet")
+/// Arguments of `kinecon process`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// The model file (JSON, docs/MODEL_FORMAT.md).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The marker trajectories: .trc (units from the header) or .c3d (its force platforms
+    /// are the external forces `fp<k>` unless --forces is given).
+    #[arg(long)]
+    pub markers: PathBuf,
+    /// External forces, OpenSim external-loads MOT/STO: columns `<name>_vx _vy _vz`,
+    /// `<name>_px _py _pz` (optional `<name>_torque_x _y _z`) for each name of the model's
+    /// `forces` list.
+    #[arg(long)]
+    pub forces: Option<PathBuf>,
+    /// Butterworth cutoff, Hz, or `auto` (Winter's residual analysis per coordinate).
+    /// Selects the Butterworth smoother and the paper's filter-then-project sequence.
+    #[arg(long = "cutoff-hz", value_parser = parse_cutoff)]
+    pub cutoff_hz: Option<Cutoff>,
+    /// Butterworth design order (1–8, SciPy's `butter`; the double pass doubles it).
+    /// Selects the Butterworth smoother like --cutoff-hz.
+    #[arg(long)]
+    pub order: Option<usize>,
+    /// Metric of the position, velocity and acceleration projections.
+    #[arg(long, value_parser = parse_metric)]
+    pub metric: Option<MetricKind>,
+    /// A JSON file with a full ProcessSettings (every field optional; the `settings` object
+    /// of a report.json works). Command-line options override it.
+    #[arg(long)]
+    pub settings: Option<PathBuf>,
+    /// Constants of the rigid-body and joint equations: from the model file, or estimated
+    /// from the trial (eq. 9).
+    #[arg(long, value_parser = parse_parameters)]
+    pub parameters: Option<ParameterSource>,
+    /// Order of operations: filter_then_project (the paper) or project_then_smooth.
+    #[arg(long, value_parser = parse_sequence)]
+    pub sequence: Option<Sequence>,
+    /// Longest marker gap (frames) filled by a spline; longer gaps leave their frames empty
+    /// and flagged (default 10).
+    #[arg(long)]
+    pub max_gap_frames: Option<usize>,
+    /// A directory with truth_natural.csv and truth_loads.csv: compare and plot against it.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Seconds left out at each end for the "interior" accuracy figures.
+    #[arg(long, default_value_t = 0.1)]
+    pub trim_s: f64,
+    /// Output directory (created if needed).
+    #[arg(long, short = 'o')]
+    pub out: PathBuf,
+    /// No progress bars.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+    /// Do not write the plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+fn parse_cutoff(s: &str) -> Result<Cutoff, String> {
+    s.parse::<Cutoff>().map_err(|e| e.to_string())
+}
+
+fn parse_metric(s: &str) -> Result<MetricKind, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "identity" => Ok(MetricKind::Identity),
+        "markers" => Ok(MetricKind::Markers {
+            regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+        }),
+        "mass" => Ok(MetricKind::Mass),
+        "unit" => Ok(MetricKind::Unit {
+            ell: projection::DEFAULT_ELL,
+        }),
+        other => Err(format!(
+            "expected identity, markers, mass or unit, got `{other}`"
+        )),
+    }
+}
+
+fn parse_parameters(s: &str) -> Result<ParameterSource, String> {
+    match s.trim().to_ascii_lowercase().as_str() {
+        "model" => Ok(ParameterSource::Model),
+        "estimated" => Ok(ParameterSource::Estimated),
+        other => Err(format!("expected model or estimated, got `{other}`")),
+    }
+}
+
+fn parse_sequence(s: &str) -> Result<Sequence, String> {
+    match s.trim().to_ascii_lowercase().replace('-', "_").as_str() {
+        "filter_then_project" => Ok(Sequence::FilterThenProject),
+        "project_then_smooth" => Ok(Sequence::ProjectThenSmooth),
+        other => Err(format!(
+            "expected filter_then_project or project_then_smooth, got `{other}`"
+        )),
+    }
+}
+
+/// Reads a ProcessSettings JSON file: errors name the file and line; unknown top-level
+/// keys are refused (a typo would otherwise be silently ignored).
+pub fn read_settings(path: &Path) -> anyhow::Result<ProcessSettings> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the settings file {}", path.display()))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: invalid JSON: {e}", path.display()))?;
+    // A report.json: take its `settings` object.
+    let from_report = value.get("kinecon").is_some() && value.get("settings").is_some();
+    let value = if from_report {
+        value["settings"].clone()
+    } else {
+        value
+    };
+    let known = serde_json::to_value(ProcessSettings::default())?;
+    if let (Some(obj), Some(known)) = (value.as_object(), known.as_object()) {
+        let unknown: Vec<&str> = obj
+            .keys()
+            .filter(|k| !known.contains_key(*k))
+            .map(|k| k.as_str())
+            .collect();
+        if !unknown.is_empty() {
+            let keys: Vec<&str> = known.keys().map(|k| k.as_str()).collect();
+            bail!(
+                "{}: unknown setting(s) {} (known: {})",
+                path.display(),
+                unknown.join(", "),
+                keys.join(", ")
+            );
+        }
+    }
+    // From the text when possible, so serde's line numbers are the file's.
+    let parsed: Result<ProcessSettings, serde_json::Error> = if from_report {
+        serde_json::from_value(value)
+    } else {
+        serde_json::from_str(&text)
+    };
+    parsed.map_err(|e| anyhow::anyhow!("{}: invalid settings: {e}", path.display()))
+}
+
+/// The settings of this run and where each override came from.
+pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<String>)> {
+    let mut origin = Vec::new();
+    let mut s = match &args.settings {
+        Some(p) => {
+            origin.push(format!("base: settings file {}", p.display()));
+            read_settings(p)?
+        }
+        None => {
+            origin.push("base: ProcessSettings::default()".into());
+            ProcessSettings::default()
+        }
+    };
+    if args.cutoff_hz.is_some() || args.order.is_some() {
+        let (mut fs, derivative) = match &s.smoother {
+            Smoother::Butterworth { filter, derivative } => (*filter, *derivative),
+            Smoother::Spline(_) => (FilterSettings::default(), filter::Method::Central),
+        };
+        if let Some(c) = args.cutoff_hz {
+            fs.cutoff = c;
+            origin.push("--cutoff-hz: Butterworth smoother".into());
+        }
+        if let Some(o) = args.order {
+            fs.order = o;
+            origin.push("--order: Butterworth smoother".into());
+        }
+        fs.max_gap_frames = s.max_gap_frames;
+        s.smoother = Smoother::Butterworth {
+            filter: fs,
+            derivative,
+        };
+        if args.sequence.is_none() {
+            s.sequence = Sequence::FilterThenProject;
+            origin.push(
+                "sequence filter_then_project (the paper's, with --cutoff-hz/--order)".into(),
+            );
+        }
+    }
+    if let Some(m) = &args.metric {
+        s.projection.metric = m.clone();
+        origin.push("--metric".into());
+    }
+    if let Some(p) = args.parameters {
+        s.parameters = p;
+        origin.push("--parameters".into());
+    }
+    if let Some(q) = args.sequence {
+        s.sequence = q;
+        origin.push("--sequence".into());
+    }
+    if let Some(g) = args.max_gap_frames {
+        s.max_gap_frames = g;
+        if let Smoother::Butterworth { filter, .. } = &mut s.smoother {
+            filter.max_gap_frames = g;
+        }
+        origin.push("--max-gap-frames".into());
+    }
+    s.validate().context("invalid settings")?;
+    Ok((s, origin))
+}
+
+/// Everything a run produced.
+#[derive(Debug)]
+pub struct Processed {
+    /// The pipeline's result.
+    pub outcome: Outcome,
+    /// With `--truth`: the comparison.
+    pub comparison: Option<Comparison>,
+    /// Files written.
+    pub outputs: Vec<PathBuf>,
+    /// Notes for the user.
+    pub notes: Vec<String>,
+    /// Rate and frame count, units of the marker file.
+    pub header: String,
+}
+
+struct Progress {
+    bar: ProgressBar,
+}
+
+impl Progress {
+    fn new(quiet: bool, stages: u64) -> Progress {
+        let visible = !quiet && std::io::stderr().is_terminal();
+        let bar = ProgressBar::with_draw_target(
+            Some(stages),
+            if visible {
+                ProgressDrawTarget::stderr()
+            } else {
+                ProgressDrawTarget::hidden()
+            },
+        );
+        if let Ok(style) =
+            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:24} {pos}/{len} {msg}")
+        {
+            bar.set_style(style);
+        }
+        if visible {
+            bar.enable_steady_tick(Duration::from_millis(120));
+        }
+        Progress { bar }
+    }
+    fn stage(&self, msg: &str) {
+        self.bar.set_message(msg.to_string());
+    }
+    fn done(&self) {
+        self.bar.inc(1);
+    }
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+fn timed<T>(
+    timings: &mut Vec<(String, f64)>,
+    name: &str,
+    f: impl FnOnce() -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
+    let t = Instant::now();
+    let r = f()?;
+    timings.push((name.to_string(), t.elapsed().as_secs_f64()));
+    Ok(r)
+}
+
+/// Runs `process` without printing: reads, processes, writes every output.
+pub fn execute(args: &Args) -> anyhow::Result<Processed> {
+    let progress = Progress::new(args.quiet, 5);
+    let r = execute_inner(args, &progress);
+    progress.finish();
+    r
+}
+
+fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> {
+    if !(args.trim_s.is_finite() && args.trim_s >= 0.0) {
+        bail!("--trim-s must be a finite number ≥ 0 (got {})", args.trim_s);
+    }
+    let mut io_timings = Vec::new();
+    progress.stage("reading inputs");
+    let (settings, origin) = resolve_settings(args)?;
+    let model = timed(&mut io_timings, "read_model", || {
+        cli::io::read_model(&args.model)
+    })?;
+    let loaded = timed(&mut io_timings, "read_trial", || {
+        cli::io::load_trial(&model, &args.markers, args.forces.as_deref())
+    })?;
+    let truth = match &args.truth {
+        Some(dir) => Some(timed(&mut io_timings, "read_truth", || {
+            Truth::read(dir, &model)
+                .with_context(|| format!("reading the truth in {}", dir.display()))
+        })?),
+        None => None,
+    };
+    let mut notes = loaded.notes.clone();
+    if let Some(tr) = &truth {
+        if tr.time.len() != loaded.input.time.len() {
+            notes.push(format!(
+                "the truth has {} frames, the trial {}: compared on the first {}",
+                tr.time.len(),
+                loaded.input.time.len(),
+                tr.time.len().min(loaded.input.time.len())
+            ));
+        }
+    }
+    let trial = &loaded.markers.trial;
+    let header = format!(
+        "{} frames at {} Hz ({} s to {} s), {} of {} markers used, units {} → m",
+        trial.n_frames,
+        trial.rate_hz,
+        trial.time(0),
+        trial.time(trial.n_frames.saturating_sub(1)),
+        model.markers.len(),
+        trial.n_markers(),
+        trial.units
+    );
+    progress.done();
+
+    // Inputs the outputs must never replace.
+    let mut input_paths: Vec<PathBuf> = vec![args.model.clone(), args.markers.clone()];
+    input_paths.extend(args.forces.iter().cloned());
+    input_paths.extend(args.settings.iter().cloned());
+    if let Some(d) = &args.truth {
+        input_paths.push(d.join("truth_natural.csv"));
+        input_paths.push(d.join("truth_loads.csv"));
+    }
+    let inputs: Vec<&Path> = input_paths.iter().map(|p| p.as_path()).collect();
+
+    progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
+    let outcome = process_trial(&model, &loaded.input, &settings)
+        .with_context(|| format!("processing {}", args.markers.display()))?;
+    progress.done();
+
+    progress.stage("writing tables");
+    let out = &args.out;
+    let fo = out.join("filtered_only");
+    for d in [out, &fo] {
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("cannot create the output directory {}", d.display()))?;
+    }
+    let mut outputs = Vec::new();
+    let t_write = Instant::now();
+    let n = model.n_coords();
+    let om = &outcome.model;
+    let p = out.join("markers_corrected.trc");
+    formats::ensure_not_input(&p, &inputs)?;
+    let corrected_markers = cli::io::markers_of(
+        om,
+        &outcome.corrected.q,
+        trial.rate_hz,
+        trial.first_frame,
+        trial.units,
+    );
+    formats::trc::write(&p, &corrected_markers)
+        .with_context(|| format!("writing {}", p.display()))?;
+    outputs.push(p);
+    let kin_header = natcoord::natural_csv_header(&model);
+    let loads_header = invdyn::loads_header(&model);
+    for (dir, kin, loads) in [
+        (out, &outcome.corrected, &outcome.loads),
+        (&fo, &outcome.baseline, &outcome.baseline_loads),
+    ] {
+        let p = dir.join("kinematics.csv");
+        cli::io::write_csv(
+            &p,
+            &kin_header,
+            &cli::io::kinematics_rows(&outcome.time, kin, n),
+            &inputs,
+        )?;
+        outputs.push(p);
+        let p = dir.join("joint_loads.csv");
+        cli::io::write_csv(
+            &p,
+            &loads_header,
+            &cli::io::loads_rows(om, &outcome.time, loads),
+            &inputs,
+        )?;
+        outputs.push(p);
+    }
+    io_timings.push(("write_tables".into(), t_write.elapsed().as_secs_f64()));
+    progress.done();
+
+    let comparison = truth
+        .as_ref()
+        .map(|tr| compare(&model, &outcome, tr, args.trim_s));
+
+    progress.stage("plots");
+    if !args.no_plots {
+        let t = Instant::now();
+        let files = cli::plots::write_plots(
+            &out.join("plots"),
+            &model,
+            &outcome,
+            truth.as_ref(),
+            &inputs,
+        )?;
+        outputs.extend(files);
+        io_timings.push(("plots".into(), t.elapsed().as_secs_f64()));
+    }
+    progress.done();
+
+    progress.stage("report");
+    let report_path = out.join("report.json");
+    outputs.push(report_path.clone());
+    let timings: Vec<serde_json::Value> = outcome
+        .timings
+        .iter()
+        .chain(io_timings.iter())
+        .map(|(s, t)| json!({"stage": s, "seconds": t}))
+        .collect();
+    let forces: Vec<serde_json::Value> = loaded
+        .input
+        .forces
+        .iter()
+        .map(|f| {
+            json!({
+                "name": f.name,
+                "body": model.bodies.get(f.body).map(|b| b.name.clone()),
+                "samples": f.time.len(),
+                "free_moment": !f.torque.is_empty(),
+            })
+        })
+        .collect();
+    let gaps_filled: usize = outcome.gaps.iter().map(|g| g.filled_frames).sum();
+    let report = json!({
+        "kinecon": {"version": env!("CARGO_PKG_VERSION"), "command": "process"},
+        "inputs": {
+            "model": args.model,
+            "model_name": model.name,
+            "markers": {
+                "path": args.markers,
+                "format": loaded.markers.format,
+                "units": trial.units.as_str(),
+                "rate_hz": trial.rate_hz,
+                "frames": trial.n_frames,
+                "first_frame": trial.first_frame,
+                "markers_in_file": trial.n_markers(),
+                "markers_used": model.markers.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
+                "markers_unused": cli::io::unused_markers(&model, trial),
+            },
+            "forces": {"source": loaded.forces_source, "series": forces},
+            "truth": args.truth,
+            "trim_s": args.trim_s,
+        },
+        "settings": outcome.settings,
+        "settings_origin": origin,
+        "resolved": cli::report::resolved_json(&outcome),
+        "parameters": outcome.parameters,
+        "gaps": {
+            "max_gap_frames": outcome.settings.max_gap_frames,
+            "frames_filled": gaps_filled,
+            "markers": outcome.gaps,
+            "flagged_frames": outcome.flagged_frames,
+        },
+        "summary": cli::report::summary_json(&outcome),
+        "notes": notes,
+        "timings_s": timings,
+        "outputs": outputs,
+        "accuracy": comparison,
+        "smoothing": outcome.smoothing,
+        "frames": cli::report::frames_json(&outcome),
+    });
+    let text = serde_json::to_string_pretty(&report)?;
+    cli::io::write_text(&report_path, &(text + "\n"), &inputs)?;
+    progress.done();
+
+    Ok(Processed {
+        outcome,
+        comparison,
+        outputs,
+        notes,
+        header,
+    })
+}
+
+/// The short summary printed on stdout.
+pub fn summary(p: &Processed, out: &Path) -> String {
+    let o = &p.outcome;
+    let mut s = format!("kinecon process: {}\nsettings:\n", p.header);
+    for l in cli::report::settings_lines(o) {
+        s += &format!("  {l}\n");
+    }
+    let filled: usize = o.gaps.iter().map(|g| g.filled_frames).sum();
+    let gappy = o.gaps.iter().filter(|g| g.filled_frames > 0).count();
+    s += &format!(
+        "gaps: {filled} marker frame(s) filled over {gappy} marker(s); {} frame(s) flagged (left empty)\n",
+        o.flagged_frames.len()
+    );
+    let sm = cli::report::summary_json(o);
+    s += &format!(
+        "projection: {}/{} frames converged (at most {} iterations), max |C| {:.2e} → {:.2e}\n",
+        sm["position_converged"],
+        sm["frames"],
+        sm["position_max_iterations"],
+        sm["position_max_violation_before"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+        sm["position_max_violation_after"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+    );
+    s += &format!(
+        "inverse dynamics: {}/{} frames solved (largest equation-of-motion residual {:.2e})\n",
+        sm["dynamics_solved"],
+        sm["frames"],
+        sm["dynamics_max_eom_residual"].as_f64().unwrap_or(f64::NAN),
+    );
+    let total: f64 = o.timings.iter().map(|t| t.1).sum();
+    s += &format!("pipeline time: {:.3} s\n", total);
+    s += &format!(
+        "wrote {} files into {} (report.json, kinematics.csv, joint_loads.csv, markers_corrected.trc, filtered_only/, plots/)\n",
+        p.outputs.len(),
+        out.display()
+    );
+    if let Some(c) = &p.comparison {
+        s += "\n";
+        s += &cli::report::accuracy_tables(c);
+    }
+    s
+}
+
+/// Runs `kinecon process`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let p = execute(&args)?;
+    for n in &p.notes {
+        eprintln!("note: {n}");
+    }
+    print!("{}", summary(&p, &args.out));
+    Ok(())
 }

@@ -1,0 +1,462 @@
+//! Reading trials and external forces for the pipeline, and writing its tables.
+//!
+//! * Markers: TRC or C3D ([`read_markers`]); units from the file, converted to metres; time
+//!   rebuilt from the frame number and the rate; the model's markers picked by name
+//!   ([`map_markers`], an error lists every marker the model needs and the file lacks).
+//! * External forces: OpenSim external-loads columns `<name>_vx _vy _vz`, `<name>_px _py _pz`,
+//!   optional `<name>_torque_x _y _z`, matched to the model file's `forces[]` names
+//!   ([`forces_from_table`]); from a MOT/STO file or from the force platforms of a C3D
+//!   (`fp<k>` names).
+//! * Tables in the layouts of `truth_natural.csv` and `truth_loads.csv`, written whole
+//!   (temporary file + rename) with gaps (NaN) as empty fields ([`write_csv`]).
+
+use crate::pipeline::{Kinematics, TrialInput};
+use anyhow::{bail, Context};
+use invdyn::{ExternalForceSeries, TrialDynamics};
+use natcoord::Model;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Reads a model file (JSON); errors name the file and the line.
+pub fn read_model(path: &Path) -> anyhow::Result<Model> {
+    Model::from_file(path).with_context(|| format!("reading the model {}", path.display()))
+}
+
+/// The kind of a marker file, from its extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MarkerFormat {
+    /// OpenSim TRC.
+    Trc,
+    /// C3D.
+    C3d,
+}
+
+/// What a marker file gave: the trial (in the file's units) and, for a C3D with force
+/// platforms, their external-loads table.
+#[derive(Debug)]
+pub struct MarkerFile {
+    /// The file.
+    pub path: PathBuf,
+    /// Its format.
+    pub format: MarkerFormat,
+    /// Marker trajectories in the file's units.
+    pub trial: formats::MarkerTrial,
+    /// The C3D's force platforms as an external-loads table (`fp<k>_…` columns).
+    pub platforms: Option<formats::Table>,
+}
+
+/// Reads a TRC or C3D marker file (by extension).
+pub fn read_markers(path: &Path) -> anyhow::Result<MarkerFile> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    match ext.as_str() {
+        "trc" => {
+            let trial = formats::trc::read(path)
+                .with_context(|| format!("reading the markers {}", path.display()))?;
+            Ok(MarkerFile {
+                path: path.to_path_buf(),
+                format: MarkerFormat::Trc,
+                trial,
+                platforms: None,
+            })
+        }
+        "c3d" => {
+            let c3d = formats::c3d::read(path)
+                .with_context(|| format!("reading the markers {}", path.display()))?;
+            let platforms =
+                (!c3d.platforms.is_empty()).then(|| formats::c3d::to_forces_table(&c3d));
+            Ok(MarkerFile {
+                path: path.to_path_buf(),
+                format: MarkerFormat::C3d,
+                trial: c3d.markers,
+                platforms,
+            })
+        }
+        _ => bail!(
+            "{}: unsupported marker file (expected .trc or .c3d)",
+            path.display()
+        ),
+    }
+}
+
+/// The model's markers, frame-major in model order, in metres (NaN = gap). Fails with the
+/// list of the markers the model needs and the file lacks.
+pub fn map_markers(
+    model: &Model,
+    trial: &formats::MarkerTrial,
+    source: &Path,
+) -> anyhow::Result<Vec<[f64; 3]>> {
+    trial
+        .check(&source.display().to_string())
+        .with_context(|| format!("reading the markers {}", source.display()))?;
+    let mut idx = Vec::with_capacity(model.markers.len());
+    let mut missing = Vec::new();
+    for m in &model.markers {
+        match trial.marker_index(&m.name) {
+            Some(i) => idx.push(i),
+            None => missing.push(m.name.clone()),
+        }
+    }
+    if !missing.is_empty() {
+        bail!(
+            "{}: {} marker(s) the model needs are not in the file: {} (the file has: {})",
+            source.display(),
+            missing.len(),
+            missing.join(", "),
+            trial.labels.join(", ")
+        );
+    }
+    let f = trial.units.to_metres();
+    let nm = trial.n_markers();
+    let mut out = Vec::with_capacity(trial.n_frames * idx.len());
+    for k in 0..trial.n_frames {
+        for &i in &idx {
+            let p = trial.positions[k * nm + i];
+            out.push(if p.iter().all(|v| v.is_finite()) {
+                [p[0] * f, p[1] * f, p[2] * f]
+            } else {
+                [f64::NAN; 3]
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Markers of the file that the model does not use.
+pub fn unused_markers(model: &Model, trial: &formats::MarkerTrial) -> Vec<String> {
+    trial
+        .labels
+        .iter()
+        .filter(|l| {
+            !model
+                .markers
+                .iter()
+                .any(|m| m.name == **l || m.name.eq_ignore_ascii_case(l))
+        })
+        .cloned()
+        .collect()
+}
+
+/// The model's external forces from an external-loads table: for each name of the model
+/// file's `forces[]`, the columns `<name>_vx _vy _vz` and `<name>_px _py _pz` (required) and
+/// `<name>_torque_x _y _z` (optional), time from the `time` column. Fails naming the file
+/// and every missing column.
+pub fn forces_from_table(
+    model: &Model,
+    table: &formats::Table,
+    source: &str,
+) -> anyhow::Result<Vec<ExternalForceSeries>> {
+    let time = table
+        .time()
+        .with_context(|| format!("{source}: no `time` column"))?
+        .to_vec();
+    for (i, w) in time.windows(2).enumerate() {
+        if !(w[0].is_finite() && w[1].is_finite() && w[1] > w[0]) {
+            bail!(
+                "{source}: the time column must be finite and strictly increasing (rows {} and {}: {} then {})",
+                i + 1,
+                i + 2,
+                w[0],
+                w[1]
+            );
+        }
+    }
+    let mut out = Vec::new();
+    let mut missing = Vec::new();
+    for f in &model.forces {
+        let get = |s: &str| table.column(&format!("{}_{s}", f.name));
+        let need = ["vx", "vy", "vz", "px", "py", "pz"];
+        let lacking: Vec<String> = need
+            .iter()
+            .filter(|s| get(s).is_none())
+            .map(|s| format!("{}_{s}", f.name))
+            .collect();
+        if !lacking.is_empty() {
+            missing.extend(lacking);
+            continue;
+        }
+        let col = |s: &str| get(s).map(|c| c.to_vec()).unwrap_or_default();
+        let (vx, vy, vz) = (col("vx"), col("vy"), col("vz"));
+        let (px, py, pz) = (col("px"), col("py"), col("pz"));
+        let tq: Vec<Option<&[f64]>> = ["torque_x", "torque_y", "torque_z"]
+            .iter()
+            .map(|s| get(s))
+            .collect();
+        let torque = match (tq[0], tq[1], tq[2]) {
+            (Some(x), Some(y), Some(z)) => (0..time.len()).map(|k| [x[k], y[k], z[k]]).collect(),
+            (None, None, None) => Vec::new(),
+            _ => bail!(
+                "{source}: force `{}` has only some of {0}_torque_x, {0}_torque_y, {0}_torque_z",
+                f.name
+            ),
+        };
+        out.push(ExternalForceSeries {
+            name: f.name.clone(),
+            body: f.body,
+            time: time.clone(),
+            force: (0..time.len()).map(|k| [vx[k], vy[k], vz[k]]).collect(),
+            point: (0..time.len()).map(|k| [px[k], py[k], pz[k]]).collect(),
+            torque,
+        });
+    }
+    if !missing.is_empty() {
+        bail!(
+            "{source}: no columns for the model's external force(s): missing {} (the file has: {})",
+            missing.join(", "),
+            table.labels.join(", ")
+        );
+    }
+    Ok(out)
+}
+
+/// Reads a MOT/STO (or CSV) external-loads file and maps it to the model's forces.
+pub fn read_forces(model: &Model, path: &Path) -> anyhow::Result<Vec<ExternalForceSeries>> {
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    let table = match ext.as_str() {
+        "csv" => formats::csv::read(path),
+        _ => formats::mot::read(path),
+    }
+    .with_context(|| format!("reading the external forces {}", path.display()))?;
+    forces_from_table(model, &table, &path.display().to_string())
+}
+
+/// A trial read from files, ready for [`crate::pipeline::process_trial`].
+#[derive(Debug)]
+pub struct LoadedTrial {
+    /// The pipeline input.
+    pub input: TrialInput,
+    /// The marker file as read.
+    pub markers: MarkerFile,
+    /// Where the external forces come from (`none`, the MOT path, or `c3d force platforms`).
+    pub forces_source: String,
+    /// Notes for the user (unused markers, forces taken as zero, ...).
+    pub notes: Vec<String>,
+}
+
+/// Reads markers (TRC/C3D) and, if given, the external forces (MOT; else a C3D's
+/// platforms), and builds the pipeline input.
+pub fn load_trial(
+    model: &Model,
+    markers: &Path,
+    forces: Option<&Path>,
+) -> anyhow::Result<LoadedTrial> {
+    let mf = read_markers(markers)?;
+    let trial = &mf.trial;
+    let positions = map_markers(model, trial, markers)?;
+    let mut notes = Vec::new();
+    let unused = unused_markers(model, trial);
+    if !unused.is_empty() {
+        notes.push(format!(
+            "{} marker(s) of {} not in the model, ignored: {}",
+            unused.len(),
+            markers.display(),
+            unused.join(", ")
+        ));
+    }
+    let (series, forces_source) = match (forces, &mf.platforms) {
+        (Some(p), _) => (read_forces(model, p)?, p.display().to_string()),
+        (None, Some(t)) if !model.forces.is_empty() => (
+            forces_from_table(
+                model,
+                t,
+                &format!("{} (force platforms)", markers.display()),
+            )?,
+            format!("{} (force platforms)", markers.display()),
+        ),
+        _ => {
+            if !model.forces.is_empty() {
+                let names: Vec<&str> = model.forces.iter().map(|f| f.name.as_str()).collect();
+                notes.push(format!(
+                    "no external forces given: the model's force(s) {} are taken as zero",
+                    names.join(", ")
+                ));
+            }
+            (Vec::new(), "none".to_string())
+        }
+    };
+    let time = (0..trial.n_frames).map(|k| trial.time(k)).collect();
+    Ok(LoadedTrial {
+        input: TrialInput {
+            rate_hz: trial.rate_hz,
+            time,
+            markers: positions,
+            forces: series,
+        },
+        markers: mf,
+        forces_source,
+        notes,
+    })
+}
+
+/// Shortest exact representation; empty for NaN (a gap).
+fn fmt(v: f64) -> String {
+    if v.is_finite() {
+        if v == 0.0 {
+            "0".into()
+        } else {
+            format!("{v}")
+        }
+    } else if v.is_nan() {
+        String::new()
+    } else if v > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+/// Writes a comma-separated table (one header row) whole, refusing to overwrite `inputs`.
+/// Non-finite values are written as empty fields.
+pub fn write_csv(
+    path: &Path,
+    header: &[String],
+    rows: &[Vec<f64>],
+    inputs: &[&Path],
+) -> anyhow::Result<()> {
+    formats::ensure_not_input(path, inputs)?;
+    let mut s = String::with_capacity(rows.len() * header.len() * 20 + 256);
+    s.push_str(&header.join(","));
+    s.push('\n');
+    for r in rows {
+        let mut first = true;
+        for v in r {
+            if !first {
+                s.push(',');
+            }
+            first = false;
+            s.push_str(&fmt(*v));
+        }
+        s.push('\n');
+    }
+    write_text(path, &s, inputs)
+}
+
+/// Writes a text file whole (temporary file + rename), refusing to overwrite `inputs`.
+pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<()> {
+    formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
+        w.write_all(text.as_bytes())
+            .map_err(|e| formats::FormatError::Invalid {
+                file: path.display().to_string(),
+                message: format!("cannot write: {e}"),
+            })
+    })
+    .with_context(|| format!("writing {}", path.display()))
+}
+
+/// Rows of a kinematics table in the layout of `truth_natural.csv`
+/// ([`natcoord::natural_csv_header`]).
+pub fn kinematics_rows(time: &[f64], kin: &Kinematics, n: usize) -> Vec<Vec<f64>> {
+    time.iter()
+        .enumerate()
+        .map(|(k, &t)| {
+            let s = k * n..(k + 1) * n;
+            synth::natural_row(t, &kin.q[s.clone()], &kin.qd[s.clone()], &kin.qdd[s])
+        })
+        .collect()
+}
+
+/// Rows of a joint-loads table in the layout of `truth_loads.csv` ([`invdyn::loads_header`]);
+/// frames that were not solved are empty.
+pub fn loads_rows(model: &Model, time: &[f64], d: &TrialDynamics) -> Vec<Vec<f64>> {
+    let width = invdyn::loads_header(model).len() - 1;
+    time.iter()
+        .zip(&d.frames)
+        .map(|(&t, fd)| {
+            let mut r = vec![t];
+            if fd.status == invdyn::DynStatus::Solved {
+                r.extend(invdyn::loads_row(model, fd));
+            } else {
+                r.extend(std::iter::repeat_n(f64::NAN, width));
+            }
+            r
+        })
+        .collect()
+}
+
+/// Reads a kinematics table in the layout of `truth_natural.csv`: time and frames × n
+/// coordinates, velocities and accelerations. Fails naming the file and missing columns.
+pub fn read_kinematics(path: &Path, model: &Model) -> anyhow::Result<(Vec<f64>, Kinematics)> {
+    let table = formats::csv::read(path)
+        .with_context(|| format!("reading the kinematics {}", path.display()))?;
+    let header = natcoord::natural_csv_header(model);
+    let missing: Vec<&str> = header
+        .iter()
+        .filter(|h| table.column(h).is_none())
+        .map(|h| h.as_str())
+        .collect();
+    if !missing.is_empty() {
+        let shown: Vec<&str> = missing.iter().take(12).copied().collect();
+        bail!(
+            "{}: {} column(s) of the layout of truth_natural.csv are missing: {}{}",
+            path.display(),
+            missing.len(),
+            shown.join(", "),
+            if missing.len() > shown.len() {
+                ", ..."
+            } else {
+                ""
+            }
+        );
+    }
+    let time = table.column("time").map(|c| c.to_vec()).unwrap_or_default();
+    let frames = time.len();
+    let n = model.n_coords();
+    let mut kin = Kinematics {
+        q: vec![0.0; frames * n],
+        qd: vec![0.0; frames * n],
+        qdd: vec![0.0; frames * n],
+    };
+    for b in 0..model.bodies.len() {
+        for (s, arr) in [(0, &mut kin.q), (1, &mut kin.qd), (2, &mut kin.qdd)] {
+            for c in 0..natcoord::NB {
+                let name = &header[1 + 3 * natcoord::NB * b + natcoord::NB * s + c];
+                let col = table.column(name).unwrap_or_default();
+                for k in 0..frames {
+                    arr[k * n + natcoord::NB * b + c] = col[k];
+                }
+            }
+        }
+    }
+    Ok((time, kin))
+}
+
+/// Marker positions of a kinematics (frames × n) through the model's marker map, in the
+/// given units, as a TRC trial (frames with non-finite coordinates are gaps).
+pub fn markers_of(
+    model: &Model,
+    q: &[f64],
+    rate_hz: f64,
+    first_frame: usize,
+    units: formats::Units,
+) -> formats::MarkerTrial {
+    let n = model.n_coords();
+    let nm = model.markers.len();
+    let frames = q.len() / n.max(1);
+    let scale = 1.0 / units.to_metres();
+    let mut positions = vec![[f64::NAN; 3]; frames * nm];
+    let mut buf = vec![[0.0; 3]; nm];
+    for k in 0..frames {
+        let qk = &q[k * n..(k + 1) * n];
+        if !qk.iter().all(|x| x.is_finite()) {
+            continue;
+        }
+        model.marker_positions(qk, &mut buf);
+        for (m, p) in buf.iter().enumerate() {
+            positions[k * nm + m] = [p[0] * scale, p[1] * scale, p[2] * scale];
+        }
+    }
+    formats::MarkerTrial {
+        rate_hz,
+        units,
+        labels: model.markers.iter().map(|m| m.name.clone()).collect(),
+        first_frame,
+        n_frames: frames,
+        positions,
+    }
+}

@@ -1,0 +1,322 @@
+//! `report.json` of `kinecon process` / `kinecon demo`, the resolved-settings summary and
+//! the accuracy tables printed on standard output.
+//!
+//! report.json (one object):
+//!
+//! | key | content |
+//! |---|---|
+//! | `kinecon` | version, command |
+//! | `inputs` | model, markers (format, units, rate, frames, first frame, unused markers), forces, truth |
+//! | `settings` | the full resolved [`ProcessSettings`] (loadable again with `--settings`) |
+//! | `settings_origin` | which command-line options overrode the defaults / the settings file |
+//! | `resolved` | sequence, smoother (cutoffs chosen per coordinate, or spline smoothing), metrics, parameter source |
+//! | `parameters` | source, segment lengths, every constraint constant |
+//! | `gaps` | max gap length, per marker frames filled / left empty, flagged frames |
+//! | `summary` | counts of converged frames, iterations, largest residuals |
+//! | `frames` | per frame: time, flagged, IK / position / velocity / acceleration projection reports (status, iterations, violation before/after), inverse-dynamics status and residuals (corrected and filtered-only) |
+//! | `smoothing` | per coordinate: cutoff (Hz) or log₁₀ λ and noise sd |
+//! | `timings_s` | seconds per stage (pipeline stages, reading, writing, plots) |
+//! | `outputs` | the files written |
+//! | `accuracy` | with a truth: the comparison (corrected / filtered-only × all / interior) |
+//!
+//! Non-finite numbers are written as `null`.
+
+use crate::accuracy::{Comparison, ErrorSet};
+use crate::pipeline::{Outcome, ProcessSettings, Smoother};
+use projection::{FrameReport, FrameStatus, MetricKind};
+use serde_json::{json, Value};
+
+/// A metric in words, e.g. `markers (regularization 0.0001)`.
+pub fn metric_text(m: &MetricKind) -> String {
+    match m {
+        MetricKind::Identity => "identity (Moore-Penrose)".into(),
+        MetricKind::Markers { regularization } => {
+            format!("markers (regularization {regularization})")
+        }
+        MetricKind::Mass => "mass".into(),
+        MetricKind::Unit { ell } => format!("unit (ell {ell} m)"),
+        MetricKind::Diagonal { weights } => format!("diagonal ({} bodies)", weights.len()),
+    }
+}
+
+fn sorted_finite(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut x: Vec<f64> = v.filter(|x| x.is_finite()).collect();
+    x.sort_by(|a, b| a.total_cmp(b));
+    x
+}
+
+fn stats(x: &[f64]) -> Value {
+    if x.is_empty() {
+        return Value::Null;
+    }
+    json!({"min": x[0], "median": x[x.len() / 2], "max": x[x.len() - 1]})
+}
+
+/// The smoother in words, with what was chosen from the data.
+pub fn smoother_text(o: &Outcome) -> String {
+    let values = sorted_finite(o.smoothing.iter().map(|c| c.value));
+    let range = |unit: &str| {
+        if values.is_empty() {
+            String::from("n/a")
+        } else {
+            format!(
+                "{:.3}–{:.3}{unit} (median {:.3})",
+                values[0],
+                values[values.len() - 1],
+                values[values.len() / 2]
+            )
+        }
+    };
+    match &o.settings.smoother {
+        Smoother::Butterworth { filter, derivative } => {
+            let cut = match filter.cutoff {
+                filter::Cutoff::Hz(f) => format!("{f} Hz"),
+                filter::Cutoff::Auto => format!("auto (residual analysis) → {}", range(" Hz")),
+            };
+            format!(
+                "Butterworth order {} (zero-phase), cutoff {cut}, padding {:?}, derivatives {:?}",
+                filter.order, filter.padtype, derivative
+            )
+        }
+        Smoother::Spline(s) => format!(
+            "quintic smoothing spline, maximum-likelihood λ ÷ {} per coordinate, log10 λ {}",
+            s.smoothing_factor,
+            range("")
+        ),
+    }
+}
+
+/// The resolved settings as printed on stdout (one line each).
+pub fn settings_lines(o: &Outcome) -> Vec<String> {
+    let s = &o.settings;
+    let mut v = vec![
+        format!("sequence: {}", sequence_name(s)),
+        format!("smoother: {}", smoother_text(o)),
+        format!("metric: {}", metric_text(&s.projection.metric)),
+    ];
+    if s.sequence == crate::pipeline::Sequence::ProjectThenSmooth {
+        v.push(format!("IK metric: {}", metric_text(&s.ik_metric)));
+    }
+    let lengths: Vec<String> = o
+        .parameters
+        .lengths
+        .iter()
+        .map(|(b, l)| format!("{b} {l:.5} m"))
+        .collect();
+    v.push(format!(
+        "parameters: {} (segment lengths {})",
+        match o.parameters.source {
+            crate::pipeline::ParameterSource::Model => "model file",
+            crate::pipeline::ParameterSource::Estimated => "estimated from the trial (eq. 9)",
+        },
+        lengths.join(", ")
+    ));
+    v.push(format!(
+        "max gap filled: {} frames; inverse dynamics: {:?}",
+        s.max_gap_frames, s.invdyn.formulation
+    ));
+    v
+}
+
+fn sequence_name(s: &ProcessSettings) -> &'static str {
+    match s.sequence {
+        crate::pipeline::Sequence::FilterThenProject => "filter_then_project",
+        crate::pipeline::Sequence::ProjectThenSmooth => "project_then_smooth",
+    }
+}
+
+/// The `resolved` object of report.json.
+pub fn resolved_json(o: &Outcome) -> Value {
+    let s = &o.settings;
+    let values = sorted_finite(o.smoothing.iter().map(|c| c.value));
+    let smoother = match &s.smoother {
+        Smoother::Butterworth { filter, derivative } => json!({
+            "kind": "butterworth",
+            "order": filter.order,
+            "cutoff_requested": match filter.cutoff {
+                filter::Cutoff::Hz(f) => json!(f),
+                filter::Cutoff::Auto => json!("auto"),
+            },
+            "cutoff_hz_chosen": stats(&values),
+            "derivative": derivative,
+            "text": smoother_text(o),
+        }),
+        Smoother::Spline(sp) => json!({
+            "kind": "spline",
+            "smoothing_factor": sp.smoothing_factor,
+            "log10_lambda_chosen": stats(&values),
+            "text": smoother_text(o),
+        }),
+    };
+    json!({
+        "sequence": sequence_name(s),
+        "smoother": smoother,
+        "metric": s.projection.metric.name(),
+        "metric_text": metric_text(&s.projection.metric),
+        "ik_metric": s.ik_metric.name(),
+        "parameters": o.parameters.source,
+        "max_gap_frames": s.max_gap_frames,
+        "invdyn_formulation": s.invdyn.formulation,
+    })
+}
+
+fn frame_report(r: Option<&FrameReport>) -> Value {
+    match r {
+        None => Value::Null,
+        Some(r) => json!({
+            "status": r.status,
+            "iterations": r.iterations,
+            "before": r.max_violation_before,
+            "after": r.max_violation_after,
+        }),
+    }
+}
+
+/// Per-frame entries of report.json.
+pub fn frames_json(o: &Outcome) -> Vec<Value> {
+    (0..o.time.len())
+        .map(|k| {
+            let dynamics = |d: &invdyn::TrialDynamics| match d.frames.get(k) {
+                None => Value::Null,
+                Some(fd) => json!({"status": fd.status, "residuals": fd.residuals}),
+            };
+            json!({
+                "frame": k,
+                "time": o.time[k],
+                "flagged": o.flagged_frames.binary_search(&k).is_ok(),
+                "ik": frame_report(o.ik_reports.get(k)),
+                "position": frame_report(o.position_reports.get(k)),
+                "velocity": frame_report(o.rate_reports.get(k).map(|r| &r.velocity)),
+                "acceleration": frame_report(o.rate_reports.get(k).map(|r| &r.acceleration)),
+                "dynamics": dynamics(&o.loads),
+                "dynamics_filtered_only": dynamics(&o.baseline_loads),
+            })
+        })
+        .collect()
+}
+
+fn max_of(v: impl Iterator<Item = f64>) -> f64 {
+    v.filter(|x| x.is_finite()).fold(0.0, f64::max)
+}
+
+/// Counts and extremes over the frames.
+pub fn summary_json(o: &Outcome) -> Value {
+    let conv = |r: &[FrameReport]| {
+        r.iter()
+            .filter(|r| r.status == FrameStatus::Converged)
+            .count()
+    };
+    let solved = |d: &invdyn::TrialDynamics| {
+        d.frames
+            .iter()
+            .filter(|f| f.status == invdyn::DynStatus::Solved)
+            .count()
+    };
+    json!({
+        "frames": o.time.len(),
+        "flagged_frames": o.flagged_frames.len(),
+        "position_converged": conv(&o.position_reports),
+        "position_max_iterations": o.position_reports.iter().map(|r| r.iterations).max().unwrap_or(0),
+        "position_max_violation_before": max_of(o.position_reports.iter().map(|r| r.max_violation_before)),
+        "position_max_violation_after": max_of(o.position_reports.iter().map(|r| r.max_violation_after)),
+        "ik_converged": conv(&o.ik_reports),
+        "ik_max_iterations": o.ik_reports.iter().map(|r| r.iterations).max().unwrap_or(0),
+        "velocity_max_violation_after": max_of(o.rate_reports.iter().map(|r| r.velocity.max_violation_after)),
+        "acceleration_max_violation_after": max_of(o.rate_reports.iter().map(|r| r.acceleration.max_violation_after)),
+        "dynamics_solved": solved(&o.loads),
+        "dynamics_max_eom_residual": max_of(o.loads.frames.iter().map(|f| f.residuals.equations_of_motion)),
+        "filtered_only_dynamics_solved": solved(&o.baseline_loads),
+    })
+}
+
+/// One accuracy table (filtered-only vs corrected) for one frame selection.
+pub fn accuracy_table(title: &str, filtered: &ErrorSet, corrected: &ErrorSet) -> String {
+    let rows: [(&str, f64, f64); 6] = [
+        (
+            "positions (coordinates, m | 1)",
+            filtered.position_rms,
+            corrected.position_rms,
+        ),
+        (
+            "velocities (1/s | m/s)",
+            filtered.velocity_rms,
+            corrected.velocity_rms,
+        ),
+        (
+            "accelerations (1/s² | m/s²)",
+            filtered.acceleration_rms,
+            corrected.acceleration_rms,
+        ),
+        (
+            "reaction forces |F| (N)",
+            filtered.force_mean,
+            corrected.force_mean,
+        ),
+        (
+            "joint torques (N·m)",
+            filtered.torque_mean,
+            corrected.torque_mean,
+        ),
+        (
+            "max constraint violation",
+            filtered.max_constraint,
+            corrected.max_constraint,
+        ),
+    ];
+    let mut s = format!(
+        "{title} ({} frames)\n  {:<32} {:>13} {:>13} {:>9}\n",
+        corrected.frames, "RMS error", "filtered-only", "corrected", "ratio"
+    );
+    for (name, f, c) in rows {
+        s += &format!(
+            "  {name:<32} {:>13} {:>13} {:>9}\n",
+            sci(f),
+            sci(c),
+            if f > 0.0 && c.is_finite() {
+                format!("{:.3}", c / f)
+            } else {
+                "-".into()
+            }
+        );
+    }
+    s
+}
+
+fn sci(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.4e}")
+    } else {
+        "n/a".into()
+    }
+}
+
+/// Both accuracy tables: interior frames and all frames.
+pub fn accuracy_tables(c: &Comparison) -> String {
+    format!(
+        "{}\n{}",
+        accuracy_table(
+            &format!(
+                "Accuracy against the truth, interior frames (first and last {} s left out)",
+                c.trim_s
+            ),
+            &c.filtered_interior,
+            &c.corrected_interior
+        ),
+        accuracy_table(
+            "Accuracy against the truth, all frames",
+            &c.filtered_all,
+            &c.corrected_all
+        )
+    )
+}
+
+/// Whether the corrected results beat the filtered-only ones on every figure of `c`'s
+/// interior set: positions, velocities, accelerations, forces, torques, constraint.
+pub fn corrected_beats_filtered(e_f: &ErrorSet, e_c: &ErrorSet) -> bool {
+    e_c.position_rms < e_f.position_rms
+        && e_c.velocity_rms < e_f.velocity_rms
+        && e_c.acceleration_rms < e_f.acceleration_rms
+        && e_c.force_mean < e_f.force_mean
+        && e_c.torque_mean < e_f.torque_mean
+        && e_c.max_constraint < e_f.max_constraint
+}
