@@ -40,14 +40,17 @@ pub struct Workspace {
     pub(crate) q_chord: Vec<f64>,
     /// Dense Jacobian (m × n, row-major) — dense solver.
     pub(crate) jac: Vec<f64>,
-    /// Block-sparse Jacobian values — sparse solver.
+    /// Sparse solver: C_q as one 12-vector per (row, body) pair of the symbolic analysis.
     pub(crate) jvals: Vec<f64>,
-    /// Y = (W⁻¹C_qᵀ)ᵀ: row r is W⁻¹ times row r of C_q (m × n, row-major).
+    /// Y = (W⁻¹C_qᵀ)ᵀ: dense solver, row r is W⁻¹ times row r of C_q (m × n, row-major);
+    /// sparse solver, one 12-vector per (row, body) pair.
     pub(crate) y: Vec<f64>,
     /// G and, after factorisation, its Cholesky factor in the lower triangle (m × m).
     pub(crate) g: Vec<f64>,
     /// Diagonal of G before factorisation (m).
     pub(crate) gdiag: Vec<f64>,
+    /// 1 / L_ii of the sparse factor (m).
+    pub(crate) tmp_diag: Vec<f64>,
     /// faer scratch (dense solver).
     pub(crate) stack: Option<MemBuffer>,
     /// Symbolic analysis of the sparse solver.
@@ -74,6 +77,7 @@ impl Workspace {
             y: vec![0.0; m * n],
             g: vec![0.0; m * m],
             gdiag: vec![0.0; m],
+            tmp_diag: vec![0.0; m],
             stack: None,
             sym: None,
         }
@@ -220,72 +224,216 @@ impl<C: Constraints + ?Sized> Solver<C> for DenseSolver {
 }
 
 /// Symbolic analysis of a model's constraint rows for [`SparseSolver`] (constant per model).
+///
+/// Everything that does not depend on q is computed here once:
+///
+/// * the rows in a banded order (by the last, then the first body they touch) and the
+///   envelope of the Cholesky factor of G in that order;
+/// * the row–body pairs: C_q is stored as one dense 12-vector per (row, body it touches),
+///   and so is Y = W⁻¹C_qᵀ (the metric is block diagonal per body);
+/// * the constant-Hessian Jacobian plan: every constraint is a scalar product a(q)·b(q) − c
+///   of two vectors linear in q, so every 3-block of C_q is a fixed linear combination
+///   `k + Σ α q[s..s+3]` of coordinate blocks, evaluated without searching;
+/// * for every structurally nonzero entry of G, the pairs of row–body pairs whose 12-dot
+///   products it sums.
 #[derive(Clone, Debug)]
 pub struct SparseSymbolic {
-    /// Row pointers of the block entries (from `natcoord::JacobianPattern`).
-    row_ptr: Vec<usize>,
-    /// First column of each 3-block entry.
-    blocks: Vec<usize>,
-    /// Per row, the bodies it touches: `row_bodies[body_ptr[r]..body_ptr[r + 1]]`.
-    body_ptr: Vec<usize>,
-    row_bodies: Vec<usize>,
     /// perm[i] = original row at position i of the banded order.
     perm: Vec<usize>,
     /// first[i] = first column of the envelope of permuted row i of G (and of L).
     first: Vec<usize>,
-    /// For permuted row i, the columns j (first[i] ≤ j ≤ i) where G is structurally
-    /// nonzero: `nz[nz_ptr[i]..nz_ptr[i + 1]]`.
-    nz_ptr: Vec<usize>,
-    nz: Vec<usize>,
+    /// Row–body pairs of permuted row i: `pair_ptr[i]..pair_ptr[i + 1]`.
+    pair_ptr: Vec<usize>,
+    /// Body of each pair.
+    pair_body: Vec<usize>,
+    /// Bit β set when 3-block β (r_i, r_j, u, v) of the pair's C_q 12-vector can be nonzero.
+    pair_mask: Vec<u8>,
+    /// Jacobian plan: target 3-block (12·pair + 3·slot), constant part and term range.
+    tgt_off: Vec<usize>,
+    tgt_const: Vec<[f64; 3]>,
+    tgt_ptr: Vec<usize>,
+    term_coef: Vec<f64>,
+    term_src: Vec<usize>,
+    /// G plan: entries of permuted row i are `g_ptr[i]..g_ptr[i + 1]`; entry e is column
+    /// `g_col[e]` and sums c_a · y_b over `g_pp[g_pp_ptr[e]..g_pp_ptr[e + 1]]` (pairs a, b on
+    /// the same body; a is the one with fewer nonzero 3-blocks, the only ones summed).
+    g_ptr: Vec<usize>,
+    g_col: Vec<usize>,
+    g_pp_ptr: Vec<usize>,
+    g_pp: Vec<(usize, usize)>,
+    /// Dimensions.
+    n: usize,
+    m: usize,
+}
+
+/// Floating-point operations (a multiply-add counts 2) of the parts of one projection step
+/// of [`SparseSolver`], from its symbolic analysis.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FlopCount {
+    /// Evaluating C_q (the constant-Hessian plan).
+    pub jacobian: usize,
+    /// Y = W⁻¹C_qᵀ for a Kronecker metric with dense 4×4 K_b (only the nonzero 3-blocks of
+    /// each C_q 12-vector are multiplied).
+    pub winv: usize,
+    /// Forming G in its envelope (3-dots over the nonzero 3-blocks of the sparser factor;
+    /// for diagonal K_b, e.g. the `unit` metric, fewer are needed still).
+    pub g: usize,
+    /// The envelope Cholesky factorisation (without square roots and divisions).
+    pub cholesky: usize,
+    /// One forward + backward triangular solve.
+    pub solve: usize,
+    /// One product C_q x.
+    pub jacobian_mul: usize,
+    /// One update x ← x − Yᵀλ.
+    pub update: usize,
+    /// Stored entries of C_q (structural, 3-blocks × 3).
+    pub jacobian_nonzeros: usize,
+}
+
+impl FlopCount {
+    /// One factorisation: Jacobian, W⁻¹, G, Cholesky.
+    pub fn factor(&self) -> usize {
+        self.jacobian + self.winv + self.g + self.cholesky
+    }
+
+    /// One correction x ← x − W⁻¹C_qᵀG⁻¹r given r: the solves and the update.
+    pub fn correct(&self) -> usize {
+        self.solve + self.update
+    }
 }
 
 impl SparseSymbolic {
     /// Analyses the pattern of a model.
     pub fn new(model: &Model) -> SparseSymbolic {
-        let pat = model.pattern();
         let m = model.n_constraints();
-        let mut body_ptr = vec![0];
-        let mut row_bodies = Vec::new();
-        for r in 0..m {
-            let mut bs: Vec<usize> = pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]]
-                .iter()
-                .map(|s| s / NB)
-                .collect();
-            bs.sort_unstable();
-            bs.dedup();
-            row_bodies.extend(bs);
-            body_ptr.push(row_bodies.len());
-        }
-        let bodies = |r: usize| &row_bodies[body_ptr[r]..body_ptr[r + 1]];
+        let n = model.n_coords();
+        // Bodies of each row (from the terms of its two vectors).
+        let row_bodies: Vec<Vec<usize>> = model
+            .constraints
+            .iter()
+            .map(|c| {
+                let mut bs: Vec<usize> = c.sp.blocks().iter().map(|s| s / NB).collect();
+                bs.sort_unstable();
+                bs.dedup();
+                bs
+            })
+            .collect();
         // Banded order: by the last body a row touches, then the first, then the row index.
         let mut perm: Vec<usize> = (0..m).collect();
         perm.sort_by_key(|&r| {
-            let b = bodies(r);
+            let b = &row_bodies[r];
             (
                 b.last().copied().unwrap_or(0),
                 b.first().copied().unwrap_or(0),
                 r,
             )
         });
-        let share = |r: usize, s: usize| bodies(r).iter().any(|b| bodies(s).contains(b));
+        // Row–body pairs in the banded order.
+        let mut pair_ptr = vec![0];
+        let mut pair_body = Vec::new();
+        for &r in &perm {
+            pair_body.extend_from_slice(&row_bodies[r]);
+            pair_ptr.push(pair_body.len());
+        }
+        let pair_of = |i: usize, body: usize| -> Option<usize> {
+            (pair_ptr[i]..pair_ptr[i + 1]).find(|&p| pair_body[p] == body)
+        };
+        // Jacobian plan: ∂(a·b)/∂q at a's block s_k is α_k b(q), at b's block t_l is β_l a(q).
+        let mut tgt_off = Vec::new();
+        let mut tgt_const = Vec::new();
+        let mut tgt_ptr = vec![0];
+        let mut term_coef = Vec::new();
+        let mut term_src = Vec::new();
+        for (i, &r) in perm.iter().enumerate() {
+            let sp = &model.constraints[r].sp;
+            // (target block start, const, terms) merged per target
+            let mut acc: Vec<(usize, [f64; 3], Vec<(usize, f64)>)> = Vec::new();
+            for (me, other) in [(&sp.a, &sp.b), (&sp.b, &sp.a)] {
+                for t in me.terms() {
+                    let slot = match acc.iter().position(|x| x.0 == t.start) {
+                        Some(k) => k,
+                        None => {
+                            acc.push((t.start, [0.0; 3], Vec::new()));
+                            acc.len() - 1
+                        }
+                    };
+                    let e = &mut acc[slot];
+                    for d in 0..3 {
+                        e.1[d] += t.coef * other.constant[d];
+                    }
+                    for u in other.terms() {
+                        match e.2.iter_mut().find(|x| x.0 == u.start) {
+                            Some(x) => x.1 += t.coef * u.coef,
+                            None => e.2.push((u.start, t.coef * u.coef)),
+                        }
+                    }
+                }
+            }
+            for (start, k, terms) in acc {
+                let body = start / NB;
+                let p = pair_of(i, body).unwrap_or(pair_ptr[i]);
+                tgt_off.push(NB * p + (start - NB * body));
+                tgt_const.push(k);
+                for (src, coef) in terms {
+                    if coef != 0.0 {
+                        term_src.push(src);
+                        term_coef.push(coef);
+                    }
+                }
+                tgt_ptr.push(term_src.len());
+            }
+        }
+        let mut pair_mask = vec![0u8; pair_body.len()];
+        for &o in &tgt_off {
+            pair_mask[o / NB] |= 1 << ((o % NB) / 3);
+        }
+        // G plan and envelope.
         let mut first = vec![0; m];
-        let mut nz_ptr = vec![0];
-        let mut nz = Vec::new();
+        let mut g_ptr = vec![0];
+        let mut g_col = Vec::new();
+        let mut g_pp_ptr = vec![0];
+        let mut g_pp = Vec::new();
         for i in 0..m {
-            let cols: Vec<usize> = (0..=i).filter(|&j| share(perm[i], perm[j])).collect();
-            first[i] = cols.first().copied().unwrap_or(i);
-            nz.extend(cols);
-            nz_ptr.push(nz.len());
+            let mut fi = i;
+            for j in 0..=i {
+                let mut any = false;
+                for pa in pair_ptr[i]..pair_ptr[i + 1] {
+                    if let Some(pb) = pair_of(j, pair_body[pa]) {
+                        // G_ij = c_a·W⁻¹c_b = c_b·W⁻¹c_a: sum over the sparser one's blocks.
+                        if pair_mask[pb].count_ones() < pair_mask[pa].count_ones() {
+                            g_pp.push((pb, pa));
+                        } else {
+                            g_pp.push((pa, pb));
+                        }
+                        any = true;
+                    }
+                }
+                if any {
+                    fi = fi.min(j);
+                    g_col.push(j);
+                    g_pp_ptr.push(g_pp.len());
+                }
+            }
+            first[i] = fi;
+            g_ptr.push(g_col.len());
         }
         SparseSymbolic {
-            row_ptr: pat.row_ptr.clone(),
-            blocks: pat.blocks.clone(),
-            body_ptr,
-            row_bodies,
             perm,
             first,
-            nz_ptr,
-            nz,
+            pair_ptr,
+            pair_body,
+            pair_mask,
+            tgt_off,
+            tgt_const,
+            tgt_ptr,
+            term_coef,
+            term_src,
+            g_ptr,
+            g_col,
+            g_pp_ptr,
+            g_pp,
+            n,
+            m,
         }
     }
 
@@ -303,18 +451,91 @@ impl SparseSymbolic {
             .max()
             .unwrap_or(0)
     }
+
+    /// Number of (row, body) pairs: C_q and Y are stored as one 12-vector per pair.
+    pub fn n_pairs(&self) -> usize {
+        self.pair_body.len()
+    }
+
+    /// Floating-point operations of the parts of a step (see [`FlopCount`]).
+    pub fn flops(&self) -> FlopCount {
+        let mut chol = 0;
+        for i in 0..self.m {
+            let fi = self.first[i];
+            for j in fi..i {
+                chol += 2 * (j - fi.max(self.first[j]));
+            }
+            chol += 2 * (i - fi);
+        }
+        let env_off = self.envelope_size() - self.m;
+        let np = self.n_pairs();
+        let ones = |p: usize| self.pair_mask[p].count_ones() as usize;
+        FlopCount {
+            jacobian: 6 * self.term_src.len(),
+            winv: (0..np).map(|p| 24 * ones(p)).sum(),
+            g: self.g_pp.iter().map(|&(a, _)| 6 * ones(a)).sum(),
+            cholesky: chol,
+            solve: 4 * env_off + 2 * self.m,
+            jacobian_mul: np * 24,
+            update: np * 24,
+            jacobian_nonzeros: 3 * self.tgt_off.len(),
+        }
+    }
+}
+
+/// 12-dot product with four independent accumulators (vectorisable, short dependency chain).
+#[inline(always)]
+fn dot12(a: &[f64], b: &[f64]) -> f64 {
+    let (a, b) = (&a[..NB], &b[..NB]);
+    let mut s = [0.0f64; 4];
+    for k in 0..3 {
+        for l in 0..4 {
+            s[l] += a[4 * k + l] * b[4 * k + l];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
+/// Dot product of two equal-length slices with four accumulators.
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut s = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            s[l] += x[l] * y[l];
+        }
+    }
+    let mut t = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + t
 }
 
 /// Sparse/banded solver for a [`Model`] with a body-block metric ([`Metric::new`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SparseSolver;
 
+fn sym_of(sym: &Option<SparseSymbolic>) -> &SparseSymbolic {
+    match sym.as_ref() {
+        Some(s) => s,
+        None => panic!("projection: workspace not created by SparseSolver::workspace"),
+    }
+}
+
 impl Solver<Model> for SparseSolver {
     fn workspace(&self, c: &Model) -> Workspace {
         let (n, m) = (c.n_coords(), c.n_constraints());
         let mut ws = Workspace::with_dims(n, m);
-        ws.jvals = vec![0.0; 3 * c.pattern().n_entries()];
-        ws.sym = Some(SparseSymbolic::new(c));
+        let sym = SparseSymbolic::new(c);
+        ws.jvals = vec![0.0; NB * sym.n_pairs()];
+        ws.y = vec![0.0; NB * sym.n_pairs()];
+        ws.sym = Some(sym);
         ws
     }
 
@@ -335,135 +556,163 @@ impl Solver<Model> for SparseSolver {
         let Some(sym) = ws.sym.as_ref() else {
             panic!("projection: workspace not created by SparseSolver::workspace");
         };
-        c.jacobian_sparse(q, &mut ws.jvals);
-        let vals = &ws.jvals;
-        // ---- Y rows: y_r = W⁻¹ c_r on the bodies row r touches (zero elsewhere, always).
-        for r in 0..m {
-            let yr = &mut ws.y[r * n..(r + 1) * n];
-            for &b in &sym.row_bodies[sym.body_ptr[r]..sym.body_ptr[r + 1]] {
-                yr[NB * b..NB * b + NB].fill(0.0);
+        assert!(
+            sym.n == n && sym.m == m,
+            "projection: workspace analysed for another model"
+        );
+        let q = &q[..n];
+        // ---- C_q by the constant-Hessian plan (3-blocks of the row–body 12-vectors; the
+        // structurally zero slots were zeroed when the workspace was made).
+        let cv = &mut ws.jvals;
+        for t in 0..sym.tgt_off.len() {
+            let mut v = sym.tgt_const[t];
+            for k in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+                let (a, s) = (sym.term_coef[k], sym.term_src[k]);
+                let x = &q[s..s + 3];
+                v[0] += a * x[0];
+                v[1] += a * x[1];
+                v[2] += a * x[2];
             }
-            for e in sym.row_ptr[r]..sym.row_ptr[r + 1] {
-                let s = sym.blocks[e];
-                let v = [vals[3 * e], vals[3 * e + 1], vals[3 * e + 2]];
-                let b = s / NB;
-                let o = NB * b;
-                let beta = (s - o) / 3;
-                if metric.is_identity() {
-                    for d in 0..3 {
-                        yr[s + d] += v[d];
-                    }
-                } else if let Some(k) = metric.kron_inverse(b) {
+            let o = sym.tgt_off[t];
+            cv[o..o + 3].copy_from_slice(&v);
+        }
+        let cv = &ws.jvals;
+        // ---- Y = W⁻¹ C_qᵀ per pair; `diag` stays true when every W⁻¹ block maps each 3-block
+        // onto itself (identity, diagonal K_b): then y has the sparsity of c.
+        let mut diag = true;
+        let yv = &mut ws.y;
+        for (p, &b) in sym.pair_body.iter().enumerate() {
+            let cp = &cv[NB * p..NB * p + NB];
+            let yp = &mut yv[NB * p..NB * p + NB];
+            if metric.is_identity() {
+                yp.copy_from_slice(cp);
+            } else if let Some(k) = metric.kron_inverse(b) {
+                let kdiag = (0..4).all(|a| (0..4).all(|c| a == c || k[4 * a + c] == 0.0));
+                if kdiag {
                     for a in 0..4 {
-                        let kab = k[4 * a + beta];
+                        let kaa = k[5 * a];
                         for d in 0..3 {
-                            yr[o + 3 * a + d] += kab * v[d];
+                            yp[3 * a + d] = kaa * cp[3 * a + d];
                         }
                     }
                 } else {
-                    let blk = metric.winv_block(b);
-                    for i in 0..NB {
-                        let row = &blk[i * NB + 3 * beta..i * NB + 3 * beta + 3];
-                        yr[o + i] += row[0] * v[0] + row[1] * v[1] + row[2] * v[2];
+                    diag = false;
+                    let mut acc = [0.0f64; NB];
+                    let mut bits = sym.pair_mask[p];
+                    while bits != 0 {
+                        let beta = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        let cb = [cp[3 * beta], cp[3 * beta + 1], cp[3 * beta + 2]];
+                        for a in 0..4 {
+                            let kab = k[4 * a + beta];
+                            for d in 0..3 {
+                                acc[3 * a + d] += kab * cb[d];
+                            }
+                        }
                     }
+                    yp.copy_from_slice(&acc);
+                }
+            } else {
+                diag = false;
+                let blk = metric.winv_block(b);
+                for (i, yi) in yp.iter_mut().enumerate() {
+                    *yi = dot12(&blk[i * NB..i * NB + NB], cp);
                 }
             }
         }
+        let yv = &ws.y;
         // ---- G in the banded order, only inside the envelope.
+        let g = &mut ws.g;
         for i in 0..m {
-            let r = sym.perm[i];
-            let yr = &ws.y[r * n..(r + 1) * n];
-            let grow = &mut ws.g[i * m..(i + 1) * m];
+            let grow = &mut g[i * m..(i + 1) * m];
             grow[sym.first[i]..=i].fill(0.0);
-            for &j in &sym.nz[sym.nz_ptr[i]..sym.nz_ptr[i + 1]] {
-                let s = sym.perm[j];
+            for e in sym.g_ptr[i]..sym.g_ptr[i + 1] {
                 let mut acc = 0.0;
-                for e in sym.row_ptr[s]..sym.row_ptr[s + 1] {
-                    let c0 = sym.blocks[e];
-                    acc += vals[3 * e] * yr[c0]
-                        + vals[3 * e + 1] * yr[c0 + 1]
-                        + vals[3 * e + 2] * yr[c0 + 2];
+                for &(pa, pb) in &sym.g_pp[sym.g_pp_ptr[e]..sym.g_pp_ptr[e + 1]] {
+                    let mut bits = sym.pair_mask[pa];
+                    if diag {
+                        bits &= sym.pair_mask[pb];
+                    }
+                    let (ca, yb) = (&cv[NB * pa..NB * pa + NB], &yv[NB * pb..NB * pb + NB]);
+                    while bits != 0 {
+                        let o = 3 * bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        acc += ca[o] * yb[o] + ca[o + 1] * yb[o + 1] + ca[o + 2] * yb[o + 2];
+                    }
                 }
-                grow[j] = acc;
+                grow[sym.g_col[e]] = acc;
             }
             ws.gdiag[i] = grow[i];
         }
-        // ---- envelope Cholesky in place (row-oriented), G = L Lᵀ.
-        let g = &mut ws.g;
+        // ---- envelope Cholesky in place (row-oriented), G = L Lᵀ; ws.z keeps 1/L_ii.
+        let dinv = &mut ws.tmp_diag;
         for i in 0..m {
             let fi = sym.first[i];
+            let (done, rest) = g.split_at_mut(i * m);
+            let gi = &mut rest[..m];
             for j in fi..i {
-                let fj = sym.first[j];
-                let k0 = fi.max(fj);
-                let mut s = g[i * m + j];
-                for k in k0..j {
-                    s -= g[i * m + k] * g[j * m + k];
-                }
-                g[i * m + j] = s / g[j * m + j];
+                let k0 = fi.max(sym.first[j]);
+                let gj = &done[j * m..j * m + m];
+                let s = gi[j] - dot(&gi[k0..j], &gj[k0..j]);
+                gi[j] = s * dinv[j];
             }
-            let mut d = g[i * m + i];
-            for k in fi..i {
-                d -= g[i * m + k] * g[i * m + k];
-            }
+            let d = gi[i] - dot(&gi[fi..i], &gi[fi..i]);
             if !(d > rank_tolerance * ws.gdiag[i]) || !d.is_finite() {
                 return false;
             }
-            g[i * m + i] = d.sqrt();
+            let l = d.sqrt();
+            gi[i] = l;
+            dinv[i] = 1.0 / l;
         }
         true
     }
 
     fn jacobian_mul(&self, ws: &mut Workspace, x: &[f64]) {
-        let Some(sym) = ws.sym.as_ref() else {
-            panic!("projection: workspace not created by SparseSolver::workspace");
-        };
-        let vals = &ws.jvals;
-        for (r, o) in ws.rhs.iter_mut().enumerate() {
+        let sym = sym_of(&ws.sym);
+        let cv = &ws.jvals;
+        for i in 0..ws.m {
             let mut acc = 0.0;
-            for e in sym.row_ptr[r]..sym.row_ptr[r + 1] {
-                let c0 = sym.blocks[e];
-                acc +=
-                    vals[3 * e] * x[c0] + vals[3 * e + 1] * x[c0 + 1] + vals[3 * e + 2] * x[c0 + 2];
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                let o = NB * sym.pair_body[p];
+                acc += dot12(&cv[NB * p..NB * p + NB], &x[o..o + NB]);
             }
-            *o = acc;
+            ws.rhs[sym.perm[i]] = acc;
         }
     }
 
     fn correct(&self, ws: &mut Workspace, x: &mut [f64]) {
-        let (n, m) = (ws.n, ws.m);
-        let Some(sym) = ws.sym.as_ref() else {
-            panic!("projection: workspace not created by SparseSolver::workspace");
-        };
+        let m = ws.m;
+        let sym = sym_of(&ws.sym);
         let g = &ws.g;
+        let dinv = &ws.tmp_diag;
         let z = &mut ws.z;
         for i in 0..m {
             z[i] = ws.rhs[sym.perm[i]];
         }
         // L z' = z
         for i in 0..m {
-            let mut s = z[i];
-            for k in sym.first[i]..i {
-                s -= g[i * m + k] * z[k];
-            }
-            z[i] = s / g[i * m + i];
+            let fi = sym.first[i];
+            let s = z[i] - dot(&g[i * m + fi..i * m + i], &z[fi..i]);
+            z[i] = s * dinv[i];
         }
         // Lᵀ λ = z'
         for i in (0..m).rev() {
-            let zi = z[i] / g[i * m + i];
+            let fi = sym.first[i];
+            let zi = z[i] * dinv[i];
             z[i] = zi;
-            for k in sym.first[i]..i {
-                z[k] -= g[i * m + k] * zi;
+            for (zk, lk) in z[fi..i].iter_mut().zip(&g[i * m + fi..i * m + i]) {
+                *zk -= lk * zi;
             }
         }
+        // x ← x − Yᵀλ, λ back in model order in ws.rhs
+        let yv = &ws.y;
         for i in 0..m {
-            ws.rhs[sym.perm[i]] = z[i];
-        }
-        for r in 0..m {
-            let lam = ws.rhs[r];
-            let yr = &ws.y[r * n..(r + 1) * n];
-            for &b in &sym.row_bodies[sym.body_ptr[r]..sym.body_ptr[r + 1]] {
-                for k in NB * b..NB * b + NB {
-                    x[k] -= lam * yr[k];
+            let lam = z[i];
+            ws.rhs[sym.perm[i]] = lam;
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                let o = NB * sym.pair_body[p];
+                for (xk, yk) in x[o..o + NB].iter_mut().zip(&yv[NB * p..NB * p + NB]) {
+                    *xk -= lam * yk;
                 }
             }
         }

@@ -1,0 +1,118 @@
+//! Quick serial timing of the per-frame stages (minimum over repetitions, robust against
+//! other load on the machine) and the flop counts of the sparse projection step.
+//!
+//!     cargo run --release -p kinecon-benches --example stage_timing [-- bodies]
+
+use kinecon_benches::{four_dof, measured, rates, tile};
+use projection::{
+    project_position_frame, project_rates_frame, Metric, ProjectionSettings, SparseSymbolic,
+    Workspace,
+};
+use std::hint::black_box;
+use std::time::Instant;
+
+/// On-CPU time of this thread, s (`/proc/thread-self/schedstat`, first field, ns): unlike
+/// wall time it does not count the time other processes hold the core.
+fn cpu_time() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Minimum over `reps` runs of the on-CPU time (wall time where schedstat is missing).
+fn best<F: FnMut()>(reps: usize, mut f: F) -> f64 {
+    let mut b = f64::INFINITY;
+    for _ in 0..reps {
+        let (t, c) = (Instant::now(), cpu_time());
+        f();
+        let el = match (c, cpu_time()) {
+            (Some(a), Some(z)) => z - a,
+            _ => t.elapsed().as_secs_f64(),
+        };
+        b = b.min(el);
+    }
+    b
+}
+
+fn main() {
+    let bodies: Option<usize> = std::env::args().nth(1).and_then(|a| a.parse().ok());
+    let (model, q0) = match bodies {
+        None => {
+            let m = four_dof();
+            let q = measured(&m);
+            (m, q)
+        }
+        Some(b) => {
+            let m = kinecon_benches::chain_model(b);
+            let q = kinecon_benches::noisy_frames(&m, 201, 0.003, 7);
+            (m, q)
+        }
+    };
+    let n = model.n_coords();
+    let frames = 2000;
+    let q0 = tile(&q0, n, frames);
+    let settings = ProjectionSettings::default();
+    let metric = Metric::new(&model, &settings.metric).expect("metric");
+    let sym = SparseSymbolic::new(&model);
+    let fl = sym.flops();
+    println!(
+        "n = {n}, m = {}, pairs = {}, envelope = {}, bandwidth = {}",
+        model.n_constraints(),
+        sym.n_pairs(),
+        sym.envelope_size(),
+        sym.bandwidth()
+    );
+    println!(
+        "{fl:?}; factor = {}, correct = {}",
+        fl.factor(),
+        fl.correct()
+    );
+    let mut ws = Workspace::new(&model);
+    let mut q = q0.clone();
+    let mut iters = [0usize; 8];
+    for qf in q.chunks_mut(n) {
+        let r = project_position_frame(&model, &metric, &settings, qf, &mut ws);
+        iters[r.iterations.min(7)] += 1;
+    }
+    println!("Newton steps per frame (count by 0..7): {iters:?}");
+    let projected = q.clone();
+    let (qd0, qdd0) = rates(&projected, n);
+    let tp = best(15, || {
+        q.copy_from_slice(&q0);
+        for qf in q.chunks_mut(n) {
+            black_box(project_position_frame(
+                &model, &metric, &settings, qf, &mut ws,
+            ));
+        }
+    });
+    let (mut qd, mut qdd) = (qd0.clone(), qdd0.clone());
+    let tr = best(15, || {
+        qd.copy_from_slice(&qd0);
+        qdd.copy_from_slice(&qdd0);
+        for ((qf, v), a) in projected
+            .chunks(n)
+            .zip(qd.chunks_mut(n))
+            .zip(qdd.chunks_mut(n))
+        {
+            black_box(project_rates_frame(&model, &metric, qf, v, a, &mut ws));
+        }
+    });
+    let mut iws = invdyn::Workspace::new(&model);
+    let mut fd = invdyn::FrameDynamics::default();
+    let ids = invdyn::InvDynSettings::default();
+    let ti = best(15, || {
+        for ((qf, v), a) in projected.chunks(n).zip(qd.chunks(n)).zip(qdd.chunks(n)) {
+            invdyn::inverse_dynamics_frame(&model, &ids, qf, v, a, &[], &mut iws, &mut fd);
+            black_box(&fd);
+        }
+    });
+    let us = |t: f64| t / frames as f64 * 1e6;
+    println!(
+        "position {:.2} µs/frame, rates {:.2} µs/frame, pos+rates {:.2} µs/frame ({:.0} frames/s), invdyn {:.2} µs/frame",
+        us(tp),
+        us(tr),
+        us(tp + tr),
+        frames as f64 / (tp + tr),
+        us(ti)
+    );
+}
