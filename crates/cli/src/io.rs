@@ -17,9 +17,17 @@ use natcoord::Model;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// An error's message alone: the readers' errors already name the file (and the line), and
+/// repeat their cause in the message, so the chain is cut to print each fact once.
+pub fn flat(e: impl std::fmt::Display) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
 /// Reads a model file (JSON); errors name the file and the line.
 pub fn read_model(path: &Path) -> anyhow::Result<Model> {
-    Model::from_file(path).with_context(|| format!("reading the model {}", path.display()))
+    Model::from_file(path)
+        .map_err(flat)
+        .context("reading the model")
 }
 
 /// The kind of a marker file, from its extension.
@@ -55,7 +63,8 @@ pub fn read_markers(path: &Path) -> anyhow::Result<MarkerFile> {
     match ext.as_str() {
         "trc" => {
             let trial = formats::trc::read(path)
-                .with_context(|| format!("reading the markers {}", path.display()))?;
+                .map_err(flat)
+                .context("reading the markers")?;
             Ok(MarkerFile {
                 path: path.to_path_buf(),
                 format: MarkerFormat::Trc,
@@ -65,7 +74,8 @@ pub fn read_markers(path: &Path) -> anyhow::Result<MarkerFile> {
         }
         "c3d" => {
             let c3d = formats::c3d::read(path)
-                .with_context(|| format!("reading the markers {}", path.display()))?;
+                .map_err(flat)
+                .context("reading the markers")?;
             let platforms =
                 (!c3d.platforms.is_empty()).then(|| formats::c3d::to_forces_table(&c3d));
             Ok(MarkerFile {
@@ -91,7 +101,8 @@ pub fn map_markers(
 ) -> anyhow::Result<Vec<[f64; 3]>> {
     trial
         .check(&source.display().to_string())
-        .with_context(|| format!("reading the markers {}", source.display()))?;
+        .map_err(flat)
+        .context("reading the markers")?;
     let mut idx = Vec::with_capacity(model.markers.len());
     let mut missing = Vec::new();
     for m in &model.markers {
@@ -222,7 +233,8 @@ pub fn read_forces(model: &Model, path: &Path) -> anyhow::Result<Vec<ExternalFor
         "csv" => formats::csv::read(path),
         _ => formats::mot::read(path),
     }
-    .with_context(|| format!("reading the external forces {}", path.display()))?;
+    .map_err(flat)
+    .context("reading the external forces")?;
     forces_from_table(model, &table, &path.display().to_string())
 }
 
@@ -346,7 +358,7 @@ pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<(
                 message: format!("cannot write: {e}"),
             })
     })
-    .with_context(|| format!("writing {}", path.display()))
+    .map_err(flat)
 }
 
 /// Rows of a kinematics table in the layout of `truth_natural.csv`
@@ -383,7 +395,8 @@ pub fn loads_rows(model: &Model, time: &[f64], d: &TrialDynamics) -> Vec<Vec<f64
 /// coordinates, velocities and accelerations. Fails naming the file and missing columns.
 pub fn read_kinematics(path: &Path, model: &Model) -> anyhow::Result<(Vec<f64>, Kinematics)> {
     let table = formats::csv::read(path)
-        .with_context(|| format!("reading the kinematics {}", path.display()))?;
+        .map_err(flat)
+        .context("reading the kinematics")?;
     let header = natcoord::natural_csv_header(model);
     let missing: Vec<&str> = header
         .iter()

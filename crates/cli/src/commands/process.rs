@@ -217,7 +217,7 @@ pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<Str
         }
         origin.push("--max-gap-frames".into());
     }
-    s.validate().context("invalid settings")?;
+    s.validate().map_err(cli::io::flat)?;
     Ok((s, origin))
 }
 
@@ -307,6 +307,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let truth = match &args.truth {
         Some(dir) => Some(timed(&mut io_timings, "read_truth", || {
             Truth::read(dir, &model)
+                .map_err(cli::io::flat)
                 .with_context(|| format!("reading the truth in {}", dir.display()))
         })?),
         None => None,
@@ -347,6 +348,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
 
     progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
     let outcome = process_trial(&model, &loaded.input, &settings)
+        .map_err(cli::io::flat)
         .with_context(|| format!("processing {}", args.markers.display()))?;
     progress.done();
 
@@ -370,8 +372,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         trial.first_frame,
         trial.units,
     );
-    formats::trc::write(&p, &corrected_markers)
-        .with_context(|| format!("writing {}", p.display()))?;
+    formats::trc::write(&p, &corrected_markers).map_err(cli::io::flat)?;
     outputs.push(p);
     let kin_header = natcoord::natural_csv_header(&model);
     let loads_header = invdyn::loads_header(&model);
