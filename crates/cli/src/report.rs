@@ -94,7 +94,7 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
         format!("smoother: {}", smoother_text(o)),
         format!("metric: {}", metric_text(&s.projection.metric)),
     ];
-    if s.sequence == crate::pipeline::Sequence::ProjectThenSmooth {
+    if s.sequence != crate::pipeline::Sequence::FilterThenProject {
         v.push(format!("IK metric: {}", metric_text(&s.ik_metric)));
     }
     let lengths: Vec<String> = o
@@ -118,10 +118,11 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
     v
 }
 
-fn sequence_name(s: &ProcessSettings) -> &'static str {
-    match s.sequence {
-        crate::pipeline::Sequence::FilterThenProject => "filter_then_project",
-        crate::pipeline::Sequence::ProjectThenSmooth => "project_then_smooth",
+/// The serde name of the settings' sequence (e.g. `filter_then_project`).
+pub fn sequence_name(s: &ProcessSettings) -> String {
+    match serde_json::to_value(s.sequence) {
+        Ok(Value::String(v)) => v,
+        _ => format!("{:?}", s.sequence),
     }
 }
 

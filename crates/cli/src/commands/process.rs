@@ -58,7 +58,8 @@ pub struct Args {
     /// from the trial (eq. 9).
     #[arg(long, value_parser = parse_parameters)]
     pub parameters: Option<ParameterSource>,
-    /// Order of operations: filter_then_project (the paper) or project_then_smooth.
+    /// Order of operations: filter_then_project (the paper) or project_then_smooth (any
+    /// sequence name of ProcessSettings is accepted).
     #[arg(long, value_parser = parse_sequence)]
     pub sequence: Option<Sequence>,
     /// Longest marker gap (frames) filled by a spline; longer gaps leave their frames empty
@@ -111,13 +112,10 @@ fn parse_parameters(s: &str) -> Result<ParameterSource, String> {
 }
 
 fn parse_sequence(s: &str) -> Result<Sequence, String> {
-    match s.trim().to_ascii_lowercase().replace('-', "_").as_str() {
-        "filter_then_project" => Ok(Sequence::FilterThenProject),
-        "project_then_smooth" => Ok(Sequence::ProjectThenSmooth),
-        other => Err(format!(
-            "expected filter_then_project or project_then_smooth, got `{other}`"
-        )),
-    }
+    let name = s.trim().to_ascii_lowercase().replace('-', "_");
+    serde_json::from_value(serde_json::Value::String(name.clone())).map_err(|_| {
+        format!("expected filter_then_project or project_then_smooth (or another sequence of the pipeline), got `{name}`")
+    })
 }
 
 /// Reads a ProcessSettings JSON file: errors name the file and line; unknown top-level
