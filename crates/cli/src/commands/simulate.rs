@@ -1,10 +1,335 @@
-//! `kinecon simulate`: not written yet — running it fails with a clear message.
+//! `kinecon simulate`: forward dynamics of a model driven by joint torques and external
+//! forces (crate `driven`, docs/DRIVEN.md): the index-1 equations of motion integrated by
+//! RK4 with coordinate projection and/or Baumgarte stabilisation.
+//!
+//! Inputs: the model, the torques in the layout of `truth_loads.csv` (`time` and one
+//! `<joint>_tau` column per revolute joint; `<joint>_tau_x _y _z` for a spherical joint,
+//! global components), the external forces as OpenSim external-loads columns
+//! (`<name>_vx _vy _vz`, `<name>_px _py _pz`, optional `<name>_torque_x _y _z`, names from
+//! the model file's `forces`), and optionally the initial state as the first row of a file
+//! in the layout of `truth_natural.csv` (default: the reference configuration at rest).
+//!
+//! Outputs in `--out`: `kinematics.csv` (truth_natural.csv layout), `joints.csv`
+//! (truth_joints.csv layout: time, q1…, qd1…, qdd1…) and `report.json` (settings, drift,
+//! timing).
 
-/// Arguments of `kinecon simulate` (none yet).
+use anyhow::{bail, Context};
+use driven::{SimulationSettings, Stabilization, TorqueInterpolation, TorqueSeries};
+use invdyn::ExternalForceSeries;
+use natcoord::{JointKind, Model, NB};
+use std::path::{Path, PathBuf};
+
+/// Stabilisation choices on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StabArg {
+    /// Coordinate projection after each step.
+    Projection,
+    /// Baumgarte stabilisation (--alpha, --beta).
+    Baumgarte,
+    /// Both.
+    Both,
+    /// None (the drift is only measured).
+    None,
+}
+
+/// Torque interpolation on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InterpArg {
+    /// Linear between samples.
+    Linear,
+    /// Not-a-knot cubic spline.
+    Cubic,
+}
+
+/// Arguments of `kinecon simulate`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Model file (JSON).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Joint torques, CSV in the truth_loads.csv layout (time, <joint>_tau columns).
+    #[arg(long)]
+    pub torques: PathBuf,
+    /// External forces, OpenSim MOT/STO (external-loads columns); none if omitted.
+    #[arg(long)]
+    pub forces: Option<PathBuf>,
+    /// Output directory (created if needed).
+    #[arg(long, short = 'o')]
+    pub out: PathBuf,
+    /// Initial state: the first row of a CSV in the truth_natural.csv layout
+    /// (default: the model's reference configuration at rest).
+    #[arg(long)]
+    pub initial: Option<PathBuf>,
+    /// Integration step, s.
+    #[arg(long, default_value_t = 0.0025)]
+    pub dt: f64,
+    /// End time, s (default: the last torque sample).
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Drift control.
+    #[arg(long, value_enum, default_value_t = StabArg::Projection)]
+    pub stabilization: StabArg,
+    /// Baumgarte α, 1/s.
+    #[arg(long, default_value_t = driven::DEFAULT_BAUMGARTE_ALPHA)]
+    pub alpha: f64,
+    /// Baumgarte β, 1/s.
+    #[arg(long, default_value_t = driven::DEFAULT_BAUMGARTE_BETA)]
+    pub beta: f64,
+    /// Torque interpolation between samples.
+    #[arg(long, value_enum, default_value_t = InterpArg::Linear)]
+    pub torque_interpolation: InterpArg,
+    /// Write every N-th step (default: the torque file's sampling interval when it is a
+    /// multiple of the step, else every step).
+    #[arg(long)]
+    pub record_every: Option<usize>,
+}
 
-/// Fails: this sub-command is not implemented yet.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`kinecon simulate` is not implemented yet")
+/// Torques of every driver row from a table in the truth_loads.csv layout.
+pub fn torques_from_table(model: &Model, t: &formats::Table) -> anyhow::Result<TorqueSeries> {
+    let time = t
+        .time()
+        .context("the torque file has no time column")?
+        .to_vec();
+    let mut cols: Vec<&[f64]> = Vec::new();
+    for j in &model.joints {
+        let names: Vec<String> = match j.kind {
+            JointKind::Revolute => vec![format!("{}_tau", j.name)],
+            JointKind::Spherical => ["x", "y", "z"]
+                .iter()
+                .map(|c| format!("{}_tau_{c}", j.name))
+                .collect(),
+        };
+        for nm in names {
+            cols.push(
+                t.column(&nm)
+                    .with_context(|| format!("the torque file has no column {nm}"))?,
+            );
+        }
+    }
+    let values = (0..time.len())
+        .map(|k| cols.iter().map(|c| c[k]).collect())
+        .collect();
+    Ok(TorqueSeries { time, values })
+}
+
+/// External force series of the model's `forces` from an external-loads table.
+pub fn forces_from_table(
+    model: &Model,
+    t: &formats::Table,
+) -> anyhow::Result<Vec<ExternalForceSeries>> {
+    let time = t
+        .time()
+        .context("the force file has no time column")?
+        .to_vec();
+    let mut out = Vec::new();
+    for f in &model.forces {
+        let col3 = |s: [&str; 3]| -> Option<Vec<[f64; 3]>> {
+            let c: Vec<&[f64]> = s
+                .iter()
+                .map(|x| t.column(&format!("{}_{x}", f.name)))
+                .collect::<Option<_>>()?;
+            Some(
+                (0..time.len())
+                    .map(|k| [c[0][k], c[1][k], c[2][k]])
+                    .collect(),
+            )
+        };
+        let force = col3(["vx", "vy", "vz"]);
+        let point = col3(["px", "py", "pz"]);
+        let (force, point) = match (force, point) {
+            (Some(f), Some(p)) => (f, p),
+            (None, None) => continue,
+            _ => bail!(
+                "force {}: the file must have both {0}_vx/_vy/_vz and {0}_px/_py/_pz",
+                f.name
+            ),
+        };
+        out.push(ExternalForceSeries {
+            name: f.name.clone(),
+            body: f.body,
+            time: time.clone(),
+            force,
+            point,
+            torque: col3(["torque_x", "torque_y", "torque_z"]).unwrap_or_default(),
+        });
+    }
+    Ok(out)
+}
+
+/// (q, q̇) from the first row of a table in the truth_natural.csv layout.
+pub fn initial_from_table(
+    model: &Model,
+    t: &formats::Table,
+) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
+    if t.n_rows() == 0 {
+        bail!("the initial-state file has no row");
+    }
+    let mut q = Vec::with_capacity(model.n_coords());
+    let mut qd = Vec::with_capacity(model.n_coords());
+    for b in &model.bodies {
+        for (suffix, out) in [("", &mut q), ("_d", &mut qd)] {
+            for c in natcoord::COORD_NAMES {
+                let nm = format!("{}_{c}{suffix}", b.name);
+                out.push(
+                    t.column(&nm)
+                        .with_context(|| format!("the initial-state file has no column {nm}"))?[0],
+                );
+            }
+        }
+    }
+    Ok((q, qd))
+}
+
+fn write_table(path: &Path, labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::Result<()> {
+    let columns = (0..labels.len())
+        .map(|c| rows.iter().map(|r| r[c]).collect())
+        .collect();
+    let table = formats::Table::new(labels, columns)?;
+    formats::csv::write(path, &table).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Runs `kinecon simulate`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let model = Model::from_file(&args.model)?;
+    let tt = formats::csv::read(&args.torques)
+        .with_context(|| format!("reading {}", args.torques.display()))?;
+    let torques = torques_from_table(&model, &tt)?;
+    let forces = match &args.forces {
+        Some(p) => {
+            let t = formats::mot::read(p).with_context(|| format!("reading {}", p.display()))?;
+            forces_from_table(&model, &t)?
+        }
+        None => Vec::new(),
+    };
+    let (q0, qd0) = match &args.initial {
+        Some(p) => {
+            let t = formats::csv::read(p).with_context(|| format!("reading {}", p.display()))?;
+            initial_from_table(&model, &t)?
+        }
+        None => (model.reference_q(), vec![0.0; model.n_coords()]),
+    };
+    let record_every = args.record_every.unwrap_or_else(|| {
+        let h = torques
+            .time
+            .get(1)
+            .zip(torques.time.first())
+            .map(|(b, a)| b - a);
+        match h {
+            Some(h) if h > 0.0 && args.dt > 0.0 => {
+                let r = (h / args.dt).round();
+                if r >= 1.0 && (r * args.dt - h).abs() < 1e-9 * h {
+                    r as usize
+                } else {
+                    1
+                }
+            }
+            _ => 1,
+        }
+    });
+    let stabilization = match args.stabilization {
+        StabArg::Projection => Stabilization::Projection,
+        StabArg::None => Stabilization::None,
+        StabArg::Baumgarte => Stabilization::Baumgarte {
+            alpha: args.alpha,
+            beta: args.beta,
+        },
+        StabArg::Both => Stabilization::Both {
+            alpha: args.alpha,
+            beta: args.beta,
+        },
+    };
+    let settings = SimulationSettings {
+        dt: args.dt,
+        t_start: torques.time.first().copied().unwrap_or(0.0),
+        t_end: args.t_end,
+        stabilization,
+        torque_interpolation: match args.torque_interpolation {
+            InterpArg::Linear => TorqueInterpolation::Linear,
+            InterpArg::Cubic => TorqueInterpolation::Cubic,
+        },
+        record_every,
+        ..SimulationSettings::default()
+    };
+    let clock = std::time::Instant::now();
+    let sim = driven::simulate_with(&model, &torques, &forces, &q0, &qd0, &settings)?;
+    let seconds = clock.elapsed().as_secs_f64();
+
+    let out = &args.out;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
+    let n = model.n_coords();
+    let rows: Vec<Vec<f64>> = (0..sim.n_frames())
+        .map(|k| {
+            let r = k * n..(k + 1) * n;
+            let mut row = vec![sim.time[k]];
+            for b in 0..model.bodies.len() {
+                let o = r.start + NB * b;
+                row.extend_from_slice(&sim.q[o..o + NB]);
+                row.extend_from_slice(&sim.qd[o..o + NB]);
+                row.extend_from_slice(&sim.qdd[o..o + NB]);
+            }
+            row
+        })
+        .collect();
+    write_table(
+        &out.join("kinematics.csv"),
+        natcoord::natural_csv_header(&model),
+        &rows,
+    )?;
+    let na = sim.n_angles;
+    let mut labels = vec!["time".to_string()];
+    for prefix in ["q", "qd", "qdd"] {
+        labels.extend((1..=na).map(|k| format!("{prefix}{k}")));
+    }
+    let rows: Vec<Vec<f64>> = (0..sim.n_frames())
+        .map(|k| {
+            let r = k * na..(k + 1) * na;
+            [
+                &[sim.time[k]][..],
+                &sim.joint_angles[r.clone()],
+                &sim.joint_rates[r.clone()],
+                &sim.joint_accels[r],
+            ]
+            .concat()
+        })
+        .collect();
+    write_table(&out.join("joints.csv"), labels, &rows)?;
+    let angle_joints: Vec<&str> = driven::angle_drivers(&model)
+        .iter()
+        .map(|d| model.joints[d.joint].name.as_str())
+        .collect();
+    let report = serde_json::json!({
+        "model": model.name,
+        "torques": args.torques.display().to_string(),
+        "forces": args.forces.as_ref().map(|p| p.display().to_string()),
+        "initial": args.initial.as_ref().map(|p| p.display().to_string()),
+        "integrator": "rk4",
+        "settings": sim.settings,
+        "steps": sim.steps,
+        "frames_written": sim.n_frames(),
+        "joint_angle_columns": angle_joints,
+        "drift": sim.drift,
+        "wall_seconds": seconds,
+    });
+    let text = serde_json::to_string_pretty(&report)?;
+    let p = out.join("report.json");
+    formats::write_atomic(&p, |w| {
+        w.write_all(text.as_bytes())
+            .map_err(|source| formats::FormatError::Io {
+                path: p.clone(),
+                action: "cannot write",
+                source,
+            })
+    })?;
+    println!(
+        "kinecon simulate: {} steps of {} s to t = {} s ({}), max|C| {:.1e}, max|C_q q̇| {:.1e} → {}",
+        sim.steps,
+        settings.dt,
+        sim.time.last().copied().unwrap_or(f64::NAN),
+        stabilization.name(),
+        sim.drift.max_position,
+        sim.drift.max_velocity,
+        out.display()
+    );
+    Ok(())
 }

@@ -1,0 +1,235 @@
+//! Forward dynamics of the four-DOF benchmark driven by its true torques
+//! (`truth_loads.csv`, `Jk_tau`) and tip force (`external_forces.mot`) from the first row of
+//! `truth_natural.csv`: joint-angle error against `truth_joints.csv` and constraint drift,
+//! per step and stabilisation. The figures of docs/DRIVEN.md.
+//!
+//! ```text
+//! cargo run -p driven --release --example forward_study
+//! ```
+
+use driven::{SimulationSettings, Stabilization, TorqueInterpolation, TorqueSeries};
+use std::path::PathBuf;
+
+fn bench(name: &str) -> PathBuf {
+    std::env::var_os("KINECON_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
+        .join("bench/four_dof")
+        .join(name)
+}
+
+fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut rdr = csv::Reader::from_path(bench(name)).expect("open csv");
+    let h = rdr
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let rows = rdr
+        .records()
+        .map(|r| {
+            r.expect("row")
+                .iter()
+                .map(|x| x.parse().expect("float"))
+                .collect()
+        })
+        .collect();
+    (h, rows)
+}
+
+fn forces(model: &natcoord::Model) -> Vec<invdyn::ExternalForceSeries> {
+    let text = std::fs::read_to_string(bench("external_forces.mot")).expect("mot");
+    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
+    let header: Vec<&str> = lines.next().expect("labels").split_whitespace().collect();
+    let rows: Vec<Vec<f64>> = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .map(|x| x.parse().expect("float"))
+                .collect()
+        })
+        .collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).expect("column");
+    model
+        .forces
+        .iter()
+        .map(|f| {
+            let c3 = |s: [&str; 3]| -> Vec<[f64; 3]> {
+                let idx = s.map(|x| col(&format!("{}_{x}", f.name)));
+                rows.iter().map(|r| idx.map(|i| r[i])).collect()
+            };
+            invdyn::ExternalForceSeries {
+                name: f.name.clone(),
+                body: f.body,
+                time: rows.iter().map(|r| r[0]).collect(),
+                force: c3(["vx", "vy", "vz"]),
+                point: c3(["px", "py", "pz"]),
+                torque: Vec::new(),
+            }
+        })
+        .collect()
+}
+
+fn main() {
+    let model = natcoord::Model::from_file(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
+    )
+    .expect("model");
+    let (h, loads) = read_csv("truth_loads.csv");
+    let cols: Vec<usize> = model
+        .joints
+        .iter()
+        .map(|j| {
+            h.iter()
+                .position(|c| *c == format!("{}_tau", j.name))
+                .expect("tau")
+        })
+        .collect();
+    let torques = TorqueSeries {
+        time: loads.iter().map(|r| r[0]).collect(),
+        values: loads
+            .iter()
+            .map(|r| cols.iter().map(|&c| r[c]).collect())
+            .collect(),
+    };
+    let (_, nat) = read_csv("truth_natural.csv");
+    let (mut q0, mut qd0) = (Vec::new(), Vec::new());
+    for b in 0..4 {
+        let o = 1 + 36 * b;
+        q0.extend_from_slice(&nat[0][o..o + 12]);
+        qd0.extend_from_slice(&nat[0][o + 12..o + 24]);
+    }
+    let (_, joints) = read_csv("truth_joints.csv");
+    let jt: Vec<f64> = joints.iter().map(|r| r[0]).collect();
+    let jq: Vec<Vec<f64>> = joints.iter().map(|r| r[1..5].to_vec()).collect();
+    let f = forces(&model);
+
+    println!("| stabilisation | torques | dt (s) | angle RMS (rad) | angle max (rad) | max err at 2 s (rad) | max|C| before proj. | max|C| carried | max|C_q q̇| before | max|C_q q̇| carried | wall (ms) |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let stabs = [
+        Stabilization::Projection,
+        Stabilization::None,
+        Stabilization::baumgarte(),
+        Stabilization::both(),
+    ];
+    for interp in [TorqueInterpolation::Linear, TorqueInterpolation::Cubic] {
+        for stab in stabs {
+            for dt in [0.01, 0.005, 0.0025, 0.00125] {
+                let settings = SimulationSettings {
+                    dt,
+                    t_end: Some(2.0),
+                    stabilization: stab,
+                    torque_interpolation: interp,
+                    ..Default::default()
+                };
+                let t = std::time::Instant::now();
+                let sim = driven::simulate_with(&model, &torques, &f, &q0, &qd0, &settings)
+                    .expect("simulation");
+                let ms = t.elapsed().as_secs_f64() * 1e3;
+                let e = sim.angle_errors(&jt, &jq);
+                let end = e.at_end.iter().cloned().fold(0.0, f64::max);
+                let d = sim.drift;
+                println!(
+                    "| {} | {:?} | {dt} | {:.2e} | {:.2e} | {:.2e} | {:.1e} | {:.1e} | {:.1e} | {:.1e} | {ms:.0} |",
+                    stab.name(),
+                    interp,
+                    e.rms,
+                    e.max,
+                    end,
+                    d.max_position_before_projection,
+                    d.max_position,
+                    d.max_velocity_before_projection,
+                    d.max_velocity
+                );
+            }
+        }
+    }
+
+    // Inputs regenerated at higher rates (torques: invdyn on synth's exact kinematics, a
+    // check of forward against inverse dynamics rather than an independent truth; the tip
+    // force from synth), cubic torques, projection: first the input-sampling floor at a
+    // fixed step, then the step error with 2 kHz inputs.
+    let fine = |rate: f64| {
+        let motion = synth::Motion {
+            rate_hz: rate,
+            ..synth::Motion::default()
+        };
+        let reference = synth::generate(&model, &motion).expect("reference");
+        let dynamics = synth::reference_loads(&model, &reference).expect("loads");
+        fine_inputs(&reference, &dynamics)
+    };
+    let run = |inputs: &(TorqueSeries, Vec<invdyn::ExternalForceSeries>), dt: f64, stab| {
+        let settings = SimulationSettings {
+            dt,
+            t_end: Some(2.0),
+            stabilization: stab,
+            torque_interpolation: TorqueInterpolation::Cubic,
+            ..Default::default()
+        };
+        let sim = driven::simulate_with(&model, &inputs.0, &inputs.1, &q0, &qd0, &settings)
+            .expect("simulation");
+        let e = sim.angle_errors(&jt, &jq);
+        let end = e.at_end.iter().cloned().fold(0.0, f64::max);
+        (e, end, sim.drift)
+    };
+    println!();
+    println!(
+        "Input sampling rate (synth + invdyn inputs, cubic torques, projection, dt = 0.0025 s):"
+    );
+    println!("| input rate (Hz) | angle RMS (rad) | angle max (rad) | max err at 2 s (rad) |");
+    println!("|---|---|---|---|");
+    for rate in [100.0, 500.0, 1000.0, 2000.0, 1600.0] {
+        let (e, end, _) = run(&fine(rate), 0.0025, Stabilization::Projection);
+        println!("| {rate} | {:.2e} | {:.2e} | {:.2e} |", e.rms, e.max, end);
+    }
+    let inputs = fine(1600.0);
+    println!();
+    println!("Step (1.6 kHz synth + invdyn inputs: every RK4 stage time falls on a sample, so no interpolation error; cubic torques):");
+    println!("| stabilisation | dt (s) | angle RMS (rad) | angle max (rad) | max err at 2 s (rad) | max|C| carried | max|C_q q̇| carried |");
+    println!("|---|---|---|---|---|---|---|");
+    for stab in [
+        Stabilization::Projection,
+        Stabilization::baumgarte(),
+        Stabilization::None,
+    ] {
+        for dt in [0.02, 0.01, 0.005, 0.0025, 0.00125] {
+            let (e, end, d) = run(&inputs, dt, stab);
+            println!(
+                "| {} | {dt} | {:.2e} | {:.2e} | {:.2e} | {:.1e} | {:.1e} |",
+                stab.name(),
+                e.rms,
+                e.max,
+                end,
+                d.max_position,
+                d.max_velocity
+            );
+        }
+    }
+}
+
+fn fine_inputs(
+    r: &synth::Reference,
+    d: &invdyn::TrialDynamics,
+) -> (TorqueSeries, Vec<invdyn::ExternalForceSeries>) {
+    let torques = TorqueSeries {
+        time: r.time().to_vec(),
+        values: d
+            .frames
+            .iter()
+            .map(|f| f.joints.iter().map(|j| j.torque[0]).collect())
+            .collect(),
+    };
+    let forces = match r.force.body {
+        Some(body) => vec![invdyn::ExternalForceSeries {
+            name: r.force.name.clone(),
+            body,
+            time: r.time().to_vec(),
+            force: r.force.force.clone(),
+            point: r.force.point.clone(),
+            torque: Vec::new(),
+        }],
+        None => Vec::new(),
+    };
+    (torques, forces)
+}
