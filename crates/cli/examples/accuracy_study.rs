@@ -28,8 +28,9 @@ fn motions() -> Vec<(String, synth::Motion)> {
 }
 
 fn variants() -> Vec<(String, ProcessSettings)> {
-    let spline = |f: f64| {
+    let spline = |order: usize, f: f64| {
         Smoother::Spline(SplineSettings {
+            order,
             smoothing_factor: f,
             ..SplineSettings::default()
         })
@@ -53,16 +54,29 @@ fn variants() -> Vec<(String, ProcessSettings)> {
             ),
         ),
     ];
-    for f in [1.0, 10.0, 30.0, 100.0, 300.0] {
-        let s = ProcessSettings {
-            smoother: spline(f),
-            ..ProcessSettings::default()
-        };
-        v.push((format!("ik+spline x{f}"), s));
+    for order in [5] {
+        for f in [0.3, 1.0, 3.0] {
+            let s = ProcessSettings {
+                smoother: spline(order, f),
+                ..ProcessSettings::default()
+            };
+            v.push((format!("ik+spline m{order} x{f}"), s));
+        }
+    }
+    for order in [3, 4, 5] {
+        for f in [0.3, 1.0, 3.0] {
+            let s = ProcessSettings {
+                sequence: Sequence::JointAngles,
+                parameters: cli::pipeline::ParameterSource::Model,
+                smoother: spline(order, f),
+                ..ProcessSettings::default()
+            };
+            v.push((format!("angles m{order} x{f}"), s));
+        }
     }
     let s = ProcessSettings {
         sequence: Sequence::FilterThenProject,
-        smoother: spline(30.0),
+        smoother: spline(3, 30.0),
         ..ProcessSettings::default()
     };
     v.push(("spline x30 then project".into(), s));

@@ -58,6 +58,10 @@ pub enum Sequence {
     FilterThenProject,
     /// Inverse kinematics (marker-metric projection) first, then smooth, then project.
     ProjectThenSmooth,
+    /// Inverse kinematics first, then the joint angles are smoothed and the model is driven
+    /// through them (consistent by construction; revolute trees only), then projected onto
+    /// the manifold of the parameters used.
+    JointAngles,
 }
 
 /// How the coordinates are smoothed (and differentiated).
@@ -110,12 +114,13 @@ pub struct ProcessSettings {
 impl Default for ProcessSettings {
     fn default() -> Self {
         ProcessSettings {
-            sequence: Sequence::ProjectThenSmooth,
+            sequence: Sequence::JointAngles,
             smoother: Smoother::Spline(SplineSettings {
-                smoothing_factor: DEFAULT_SPLINE_SMOOTHING_FACTOR,
+                order: DEFAULT_SPLINE_ORDER,
+                smoothing_factor: 1.0,
                 ..SplineSettings::default()
             }),
-            parameters: ParameterSource::Estimated,
+            parameters: ParameterSource::Model,
             ik_metric: MetricKind::Markers {
                 regularization: projection::DEFAULT_MARKER_REGULARIZATION,
             },
@@ -131,8 +136,9 @@ impl Default for ProcessSettings {
     }
 }
 
-/// Default extra smoothing of the spline over its likelihood optimum (docs/ACCURACY.md).
-pub const DEFAULT_SPLINE_SMOOTHING_FACTOR: f64 = 30.0;
+/// Default order m of the smoothing spline's penalty ∫(f⁽ᵐ⁾)² (a spline of degree 2m − 1):
+/// m = 5 measured best for joint loads (docs/ACCURACY.md).
+pub const DEFAULT_SPLINE_ORDER: usize = 5;
 
 impl ProcessSettings {
     /// The paper's pipeline: Butterworth order 4 at `cutoff_hz`, filter then project, with
@@ -412,6 +418,13 @@ pub fn process_trial(
     settings: &ProcessSettings,
 ) -> Result<Outcome, PipelineError> {
     settings.validate()?;
+    // Joint-angle smoothing needs a tree of revolute joints; other models fall back to
+    // smoothing the natural coordinates (the resolved sequence is reported).
+    let mut resolved = settings.clone();
+    if resolved.sequence == Sequence::JointAngles && synth::ChainKinematics::new(model).is_err() {
+        resolved.sequence = Sequence::ProjectThenSmooth;
+    }
+    let settings = &resolved;
     let mut timings = Vec::new();
     let mut clock = Instant::now();
     let mut lap = |name: &str, timings: &mut Vec<(String, f64)>| {
@@ -509,20 +522,24 @@ pub fn process_trial(
                 &mut k.q,
             );
             lap("position_projection", &mut timings);
-            // The paper differentiates the corrected positions.
-            let method = match &settings.smoother {
-                Smoother::Butterworth { derivative, .. } => *derivative,
-                Smoother::Spline(_) => filter::Method::Central,
-            };
-            for c in 0..n {
-                let col = column(&k.q, n, c);
-                set_column(&mut k.qd, n, c, &deriv_nan(&col, dt, 1, method, &names[c])?);
-                set_column(
-                    &mut k.qdd,
-                    n,
-                    c,
-                    &deriv_nan(&col, dt, 2, method, &names[c])?,
-                );
+            // The paper differentiates the corrected positions; the spline gives its own
+            // rates and accelerations, which are projected as they are.
+            if let Smoother::Butterworth { derivative, .. } = &settings.smoother {
+                for c in 0..n {
+                    let col = column(&k.q, n, c);
+                    set_column(
+                        &mut k.qd,
+                        n,
+                        c,
+                        &deriv_nan(&col, dt, 1, *derivative, &names[c])?,
+                    );
+                    set_column(
+                        &mut k.qdd,
+                        n,
+                        c,
+                        &deriv_nan(&col, dt, 2, *derivative, &names[c])?,
+                    );
+                }
             }
             lap("differentiation", &mut timings);
             (k, baseline_info, reports)
@@ -546,6 +563,52 @@ pub fn process_trial(
                 &mut k.q,
             );
             lap("position_projection", &mut timings);
+            (k, info, reports)
+        }
+        Sequence::JointAngles => {
+            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
+            let mut q = measured.clone();
+            let ik_settings = ProjectionSettings {
+                metric: settings.ik_metric.clone(),
+                ..settings.projection.clone()
+            };
+            ik_reports =
+                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            lap("ik_projection", &mut timings);
+            let chain = synth::ChainKinematics::new(model)
+                .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;
+            let nj = model.joints.len();
+            let angles = joint_angles(model, &q, frames);
+            let angle_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
+            let (sm, info) = smooth_all(
+                &angles,
+                nj,
+                dt,
+                input.rate_hz,
+                &settings.smoother,
+                &angle_names,
+            )?;
+            lap("smoothing_angles", &mut timings);
+            let mut k = Kinematics {
+                q: vec![f64::NAN; frames * n],
+                qd: vec![f64::NAN; frames * n],
+                qdd: vec![f64::NAN; frames * n],
+            };
+            for f in 0..frames {
+                let r = f * nj..(f + 1) * nj;
+                if let Ok(st) = chain.natural(&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]) {
+                    k.q[f * n..(f + 1) * n].copy_from_slice(&st.q);
+                    k.qd[f * n..(f + 1) * n].copy_from_slice(&st.qd);
+                    k.qdd[f * n..(f + 1) * n].copy_from_slice(&st.qdd);
+                }
+            }
+            let reports = projection::project_positions(
+                &model_used,
+                &final_metric,
+                &settings.projection,
+                &mut k.q,
+            );
+            lap("driven_kinematics", &mut timings);
             (k, info, reports)
         }
     };
@@ -607,6 +670,58 @@ pub fn process_trial(
         smoothing,
         timings,
     })
+}
+
+/// Joint angles (frames × joints) of consistent coordinates: body rotations
+/// R_b = X(q) X₀⁻¹, relative rotation R = R_pᵀ R_c = Rot(â, θ) about the reference axis â,
+/// θ = atan2(â·vee(R − Rᵀ)/2, (tr R − 1)/2), unwrapped over frames.
+pub fn joint_angles(model: &Model, q: &[f64], frames: usize) -> Vec<f64> {
+    use nalgebra::{Matrix3, Vector3};
+    let n = model.n_coords();
+    let nj = model.joints.len();
+    let qref = model.reference_q();
+    let x0inv: Vec<Option<Matrix3<f64>>> = model
+        .bodies
+        .iter()
+        .map(|b| natcoord::body::basis(&b.reference).try_inverse())
+        .collect();
+    let axes: Vec<Vector3<f64>> = (0..nj)
+        .map(|j| Vector3::from(model.joint_axis(j, &qref).unwrap_or([0.0, 0.0, 1.0])))
+        .collect();
+    let mut out = vec![f64::NAN; frames * nj];
+    let mut prev = vec![f64::NAN; nj];
+    for f in 0..frames {
+        let qf = &q[f * n..(f + 1) * n];
+        let rot = |b: usize| -> Option<Matrix3<f64>> {
+            Some(natcoord::body::basis(&qf[12 * b..12 * b + 12]) * x0inv[b]?)
+        };
+        for (j, joint) in model.joints.iter().enumerate() {
+            let rp = match joint.parent {
+                Some(p) => rot(p),
+                None => Some(Matrix3::identity()),
+            };
+            let (Some(rp), Some(rc)) = (rp, rot(joint.child)) else {
+                continue;
+            };
+            let r = rp.transpose() * rc;
+            let vee = Vector3::new(
+                r[(2, 1)] - r[(1, 2)],
+                r[(0, 2)] - r[(2, 0)],
+                r[(1, 0)] - r[(0, 1)],
+            );
+            let mut th = (0.5 * axes[j].dot(&vee)).atan2(0.5 * (r.trace() - 1.0));
+            if !th.is_finite() {
+                continue;
+            }
+            if prev[j].is_finite() {
+                let tau = 2.0 * std::f64::consts::PI;
+                th -= tau * ((th - prev[j]) / tau).round();
+            }
+            prev[j] = th;
+            out[f * nj + j] = th;
+        }
+    }
+    out
 }
 
 /// The model with the constants from `source`, and their report.

@@ -1,5 +1,5 @@
-//! Quintic smoothing spline as a Kalman / Rauch–Tung–Striebel smoother, its smoothing
-//! parameter chosen by maximum likelihood.
+//! Smoothing splines (quintic and of higher degree) as a Kalman / Rauch–Tung–Striebel
+//! smoother, the smoothing parameter chosen by maximum likelihood.
 //!
 //! The signal is modelled as a triple integral of white noise (a "constant-jerk" prior),
 //! observed with white noise of variance r:
@@ -20,20 +20,24 @@
 //! (the prediction-error decomposition of the Kalman filter, the noise variance r
 //! concentrated out, the first three — diffuse — innovations left out), by a golden-section
 //! search over log₁₀ λ. Missing samples (NaN) are skipped by the filter (no update), so gaps
-//! are bridged by the prior and reported by the caller. A `bias` factor (≥ 1 smooths more)
-//! scales the chosen λ down: the likelihood optimum is tuned to the positions, and
-//! accelerations benefit from a little more smoothing (docs/ACCURACY.md).
+//! are bridged by the prior and reported by the caller. `smoothing_factor` (> 1 smooths more)
+//! divides the chosen λ; the default 1 keeps the likelihood optimum.
+//!
+//! `order` m generalises the prior to an m-fold integral of white noise (state
+//! [f, f′, …, f⁽ᵐ⁻¹⁾], the spline of degree 2m − 1 minimising Σ(y − f)² + (r/q)∫(f⁽ᵐ⁾)²):
+//! m = 3 is the quintic spline above; kinecon's pipeline uses m = 5, which measured best for
+//! accelerations of smooth human-like motions, trial ends included (docs/ACCURACY.md).
 
 use serde::{Deserialize, Serialize};
-
-type M3 = [[f64; 3]; 3];
 
 /// Settings of the smoothing spline.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SplineSettings {
-    /// Search interval of log₁₀(q/r) in SI units (q: jerk noise spectral density, r: noise
-    /// variance), default [−4, 16].
+    /// Order m of the penalty ∫ (f⁽ᵐ⁾)²: 3 (quintic spline, default) or 4 (septic).
+    pub order: usize,
+    /// Search interval of log₁₀(q/r) in SI units (q: spectral density of the m-th
+    /// derivative's white noise, r: noise variance), default [−4, 40].
     pub log_lambda_range: [f64; 2],
     /// Fixed log₁₀(q/r) instead of the likelihood search (`None`: search).
     pub log_lambda: Option<f64>,
@@ -44,7 +48,8 @@ pub struct SplineSettings {
 impl Default for SplineSettings {
     fn default() -> Self {
         SplineSettings {
-            log_lambda_range: [-4.0, 16.0],
+            order: 3,
+            log_lambda_range: [-4.0, 40.0],
             log_lambda: None,
             smoothing_factor: 1.0,
         }
@@ -65,6 +70,9 @@ impl SplineSettings {
                 "smoothing_factor must be positive, got {}",
                 self.smoothing_factor
             ));
+        }
+        if !(3..=7).contains(&self.order) {
+            return Err(format!("order must be 3 to 7, got {}", self.order));
         }
         Ok(())
     }
@@ -88,114 +96,138 @@ pub struct Smoothed {
     pub noise_sd: f64,
 }
 
-fn mat_mul(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
+type M<const D: usize> = [[f64; D]; D];
+
+fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
+    let mut c = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            let mut s = 0.0;
+            for k in 0..D {
+                s += a[i][k] * b[k][j];
+            }
+            c[i][j] = s;
         }
     }
     c
 }
 
-fn transpose(a: &M3) -> M3 {
-    let mut t = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
+fn transpose<const D: usize>(a: &M<D>) -> M<D> {
+    let mut t = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..D {
             t[i][j] = a[j][i];
         }
     }
     t
 }
 
-fn inverse_spd(a: &M3) -> Option<M3> {
-    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
-    if !(det.is_finite()) || det == 0.0 {
-        return None;
+/// Inverse by Gauss–Jordan with partial pivoting; `None` if singular.
+fn inverse<const D: usize>(a: &M<D>) -> Option<M<D>> {
+    let mut m = *a;
+    let mut inv = [[0.0; D]; D];
+    for (i, row) in inv.iter_mut().enumerate() {
+        row[i] = 1.0;
     }
-    let d = 1.0 / det;
-    Some([
-        [
-            (a[1][1] * a[2][2] - a[1][2] * a[2][1]) * d,
-            (a[0][2] * a[2][1] - a[0][1] * a[2][2]) * d,
-            (a[0][1] * a[1][2] - a[0][2] * a[1][1]) * d,
-        ],
-        [
-            (a[1][2] * a[2][0] - a[1][0] * a[2][2]) * d,
-            (a[0][0] * a[2][2] - a[0][2] * a[2][0]) * d,
-            (a[0][2] * a[1][0] - a[0][0] * a[1][2]) * d,
-        ],
-        [
-            (a[1][0] * a[2][1] - a[1][1] * a[2][0]) * d,
-            (a[0][1] * a[2][0] - a[0][0] * a[2][1]) * d,
-            (a[0][0] * a[1][1] - a[0][1] * a[1][0]) * d,
-        ],
-    ])
+    for c in 0..D {
+        let p = (c..D).max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))?;
+        if !(m[p][c].abs() > 0.0) || !m[p][c].is_finite() {
+            return None;
+        }
+        m.swap(c, p);
+        inv.swap(c, p);
+        let d = 1.0 / m[c][c];
+        for j in 0..D {
+            m[c][j] *= d;
+            inv[c][j] *= d;
+        }
+        for r in 0..D {
+            if r != c {
+                let f = m[r][c];
+                if f != 0.0 {
+                    for j in 0..D {
+                        m[r][j] -= f * m[c][j];
+                        inv[r][j] -= f * inv[c][j];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
 }
 
-struct Model3 {
-    f: M3,
-    q: M3,
+fn factorial(k: usize) -> f64 {
+    (1..=k).map(|x| x as f64).product()
 }
 
-/// The model in scaled state units x̃ = [p, h ṗ, h² p̈] (all components of the same
-/// magnitude, so the diffuse prior loses no precision): F̃ = [[1, 1, ½], [0, 1, 1], [0, 0, 1]],
-/// Q̃ = q h⁵ [[1/20, 1/8, 1/6], [1/8, 1/3, 1/2], [1/6, 1/2, 1]].
-fn model(h: f64, lambda: f64) -> Model3 {
-    let f = [[1.0, 1.0, 0.5], [0.0, 1.0, 1.0], [0.0, 0.0, 1.0]];
-    let s = lambda * h.powi(5);
-    let q = [
-        [s / 20.0, s / 8.0, s / 6.0],
-        [s / 8.0, s / 3.0, s / 2.0],
-        [s / 6.0, s / 2.0, s],
-    ];
-    Model3 { f, q }
+/// The m-fold integrated white-noise model in scaled state units x̃_i = hⁱ f⁽ⁱ⁾ (all
+/// components of the same magnitude, so the diffuse prior loses no precision):
+/// F̃_ij = 1/(j − i)! (j ≥ i), Q̃_ij = q h^{2m−1} / ((2m − 1 − i − j)(m − 1 − i)!(m − 1 − j)!).
+fn model<const D: usize>(h: f64, lambda: f64) -> (M<D>, M<D>) {
+    let mut f = [[0.0; D]; D];
+    let mut q = [[0.0; D]; D];
+    let s = lambda * h.powi(2 * D as i32 - 1);
+    for i in 0..D {
+        for j in 0..D {
+            if j >= i {
+                f[i][j] = 1.0 / factorial(j - i);
+            }
+            let e = 2 * D - 1 - i - j;
+            q[i][j] = s / (e as f64 * factorial(D - 1 - i) * factorial(D - 1 - j));
+        }
+    }
+    (f, q)
 }
 
-/// Initial state and diffuse covariance: standard deviation 10 × the data's range in every
-/// scaled component (for the acceleration 10·range/h², far wider than anything a signal
-/// sampled at h can show). Wider priors only lose precision in the first updates (the
-/// classic diffuse-Kalman cancellation): measured on a quadratic, sd 10³·range gives a
-/// rate error of 0.17 at the first sample, 10·range 1e-7.
-fn prior(y: &[f64]) -> ([f64; 3], M3) {
-    let first = y.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
-    let scale = y
-        .iter()
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, |m, v| m.max((v - first).abs()))
-        .max(1e-3);
-    let k = 1e2 * scale * scale;
-    (
-        [first, 0.0, 0.0],
-        [[k, 0.0, 0.0], [0.0, k, 0.0], [0.0, 0.0, k]],
-    )
+/// Diffuse prior for data normalised to unit range ([`smooth_d`]): zero mean and variance
+/// κ = 10⁴ times the filter's unit observation variance in every scaled component. The
+/// prior then weighs 10⁻⁴ of one observation (the posterior is the spline to that
+/// precision), and the first updates lose no significant digits (a κ of 10⁸ or more does:
+/// the classic diffuse-Kalman cancellation, measured as a rate error of 0.17 at the first
+/// sample of a quadratic).
+fn prior<const D: usize>() -> ([f64; D], M<D>) {
+    let k = 1e4;
+    let mut p = [[0.0; D]; D];
+    for (i, row) in p.iter_mut().enumerate() {
+        row[i] = k;
+    }
+    ([0.0; D], p)
 }
 
-/// Kalman filter pass with r = 1; returns −2 log L (σ² concentrated out) and the number of
-/// innovations used, storing the filtered/predicted moments when `store` is given.
-fn kalman(y: &[f64], h: f64, lambda: f64, mut store: Option<&mut Store>) -> Option<(f64, f64)> {
-    let m = model(h, lambda);
-    let ft = transpose(&m.f);
-    let (mut x, mut p) = prior(y);
+struct Store<const D: usize> {
+    xp: Vec<[f64; D]>,
+    pp: Vec<M<D>>,
+    xf: Vec<[f64; D]>,
+    pf: Vec<M<D>>,
+}
+
+/// Kalman filter pass with r = 1; returns −2 log L (σ² concentrated out, the first D —
+/// diffuse — innovations left out) and σ̂², storing the moments when `store` is given.
+fn kalman<const D: usize>(
+    y: &[f64],
+    h: f64,
+    lambda: f64,
+    mut store: Option<&mut Store<D>>,
+) -> Option<(f64, f64)> {
+    let (f, q) = model::<D>(h, lambda);
+    let ft = transpose(&f);
+    let (mut x, mut p) = prior::<D>();
     let mut sum_e2 = 0.0;
     let mut sum_logs = 0.0;
     let mut used = 0usize;
     let mut seen = 0usize;
     for (k, &yk) in y.iter().enumerate() {
         if k > 0 {
-            // predict
-            let xp = [
-                m.f[0][0] * x[0] + m.f[0][1] * x[1] + m.f[0][2] * x[2],
-                m.f[1][1] * x[1] + m.f[1][2] * x[2],
-                x[2],
-            ];
-            let fp = mat_mul(&m.f, &p);
-            let mut pp = mat_mul(&fp, &ft);
-            for i in 0..3 {
-                for j in 0..3 {
-                    pp[i][j] += m.q[i][j];
+            let mut xp = [0.0; D];
+            for i in 0..D {
+                for j in i..D {
+                    xp[i] += f[i][j] * x[j];
+                }
+            }
+            let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
+            for i in 0..D {
+                for j in 0..D {
+                    pp[i][j] += q[i][j];
                 }
             }
             x = xp;
@@ -206,30 +238,30 @@ fn kalman(y: &[f64], h: f64, lambda: f64, mut store: Option<&mut Store>) -> Opti
             s.pp[k] = p;
         }
         if yk.is_finite() {
-            let s = p[0][0] + 1.0;
+            let sv = p[0][0] + 1.0;
             let e = yk - x[0];
-            let g = [p[0][0] / s, p[1][0] / s, p[2][0] / s];
-            for i in 0..3 {
+            let mut g = [0.0; D];
+            for i in 0..D {
+                g[i] = p[i][0] / sv;
                 x[i] += g[i] * e;
             }
             let row0 = p[0];
-            for i in 0..3 {
-                for j in 0..3 {
+            for i in 0..D {
+                for j in 0..D {
                     p[i][j] -= g[i] * row0[j];
                 }
             }
-            // symmetrise
-            for i in 0..3 {
-                for j in i + 1..3 {
+            for i in 0..D {
+                for j in i + 1..D {
                     let a = 0.5 * (p[i][j] + p[j][i]);
                     p[i][j] = a;
                     p[j][i] = a;
                 }
             }
             seen += 1;
-            if seen > 3 {
-                sum_e2 += e * e / s;
-                sum_logs += s.ln();
+            if seen > D {
+                sum_e2 += e * e / sv;
+                sum_logs += sv.ln();
                 used += 1;
             }
         }
@@ -243,23 +275,118 @@ fn kalman(y: &[f64], h: f64, lambda: f64, mut store: Option<&mut Store>) -> Opti
     }
     let n = used as f64;
     let sigma2 = sum_e2 / n;
-    if !(sigma2.is_finite()) {
+    if !sigma2.is_finite() {
         return None;
     }
-    let m2ll = n * sigma2.max(1e-300).ln() + sum_logs;
-    Some((m2ll, sigma2))
+    Some((n * sigma2.max(1e-300).ln() + sum_logs, sigma2))
 }
 
-struct Store {
-    xp: Vec<[f64; 3]>,
-    pp: Vec<M3>,
-    xf: Vec<[f64; 3]>,
-    pf: Vec<M3>,
+/// RTS backward pass: smoothed scaled states.
+fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]>> {
+    let n = s.xf.len();
+    let (f, _) = model::<D>(h, lambda);
+    let ft = transpose(&f);
+    let mut xs = s.xf.clone();
+    for k in (0..n.saturating_sub(1)).rev() {
+        let inv = inverse(&s.pp[k + 1])?;
+        let c = mat_mul(&mat_mul(&s.pf[k], &ft), &inv);
+        let mut d = [0.0; D];
+        for i in 0..D {
+            d[i] = xs[k + 1][i] - s.xp[k + 1][i];
+        }
+        for i in 0..D {
+            let mut acc = s.xf[k][i];
+            for j in 0..D {
+                acc += c[i][j] * d[j];
+            }
+            xs[k][i] = acc;
+        }
+    }
+    Some(xs)
 }
 
-/// Smooths one uniformly sampled signal (step `dt`, s) with the quintic smoothing spline,
-/// returning positions, first and second derivatives. NaN samples are treated as missing.
-/// Returns `None` when fewer than 5 finite samples exist.
+fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+    // coarse grid, then golden section around the best grid point
+    let steps = 30;
+    let mut best = (lo, f64::INFINITY);
+    for i in 0..=steps {
+        let ll = lo + (hi - lo) * i as f64 / steps as f64;
+        let v = objective(ll);
+        if v < best.1 {
+            best = (ll, v);
+        }
+    }
+    let w = (hi - lo) / steps as f64;
+    let (mut a, mut b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (objective(c), objective(d));
+    for _ in 0..25 {
+        if fc < fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = objective(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = objective(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
+fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {
+    let n = y_raw.len();
+    // Normalise to unit range so the diffuse prior is the same relative to any data.
+    let y0 = y_raw.iter().copied().find(|v| v.is_finite())?;
+    let scale = y_raw
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, |m, v| m.max((v - y0).abs()));
+    if !(scale > 0.0) {
+        return None;
+    }
+    let y: Vec<f64> = y_raw.iter().map(|v| (v - y0) / scale).collect();
+    let y = y.as_slice();
+    let log_lambda = match settings.log_lambda {
+        Some(v) => v,
+        None => {
+            let obj =
+                |ll: f64| kalman::<D>(y, dt, 10f64.powf(ll), None).map_or(f64::INFINITY, |v| v.0);
+            search(
+                &obj,
+                settings.log_lambda_range[0],
+                settings.log_lambda_range[1],
+            )
+        }
+    };
+    let used_ll = log_lambda - settings.smoothing_factor.log10();
+    let lambda = 10f64.powf(used_ll);
+    let mut store = Store::<D> {
+        xp: vec![[0.0; D]; n],
+        pp: vec![[[0.0; D]; D]; n],
+        xf: vec![[0.0; D]; n],
+        pf: vec![[[0.0; D]; D]; n],
+    };
+    let (_, sigma2) = kalman::<D>(y, dt, lambda, Some(&mut store))?;
+    let xs = rts(&store, dt, lambda)?;
+    Some(Smoothed {
+        value: xs.iter().map(|x| y0 + scale * x[0]).collect(),
+        rate: xs.iter().map(|x| scale * x[1] / dt).collect(),
+        accel: xs.iter().map(|x| scale * x[2] / (dt * dt)).collect(),
+        log_lambda: used_ll,
+        noise_sd: scale * sigma2.sqrt(),
+    })
+}
+
+/// Smooths one uniformly sampled signal (step `dt`, s) with the smoothing spline of
+/// `settings.order`, returning positions, first and second derivatives. NaN samples are
+/// treated as missing. Returns `None` when fewer than 5 finite samples exist.
 pub fn smooth_spline(y: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {
     let n = y.len();
     if y.iter().filter(|v| v.is_finite()).count() < 5 || !(dt > 0.0) {
@@ -269,83 +396,20 @@ pub fn smooth_spline(y: &[f64], dt: f64, settings: &SplineSettings) -> Option<Sm
     let first = y.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
     if y.iter().filter(|v| v.is_finite()).all(|v| *v == first) {
         return Some(Smoothed {
-            value: y.iter().map(|_| first).collect(),
+            value: vec![first; n],
             rate: vec![0.0; n],
             accel: vec![0.0; n],
             log_lambda: f64::INFINITY,
             noise_sd: 0.0,
         });
     }
-    let objective = |ll: f64| kalman(y, dt, 10f64.powf(ll), None).map_or(f64::INFINITY, |v| v.0);
-    let log_lambda = match settings.log_lambda {
-        Some(v) => v,
-        None => {
-            let [lo, hi] = settings.log_lambda_range;
-            // coarse grid, then golden section around the best grid point
-            let steps = 40;
-            let mut best = (lo, f64::INFINITY);
-            for i in 0..=steps {
-                let ll = lo + (hi - lo) * i as f64 / steps as f64;
-                let v = objective(ll);
-                if v < best.1 {
-                    best = (ll, v);
-                }
-            }
-            let w = (hi - lo) / steps as f64;
-            let (mut a, mut b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
-            let g = 0.5 * (5f64.sqrt() - 1.0);
-            let mut c = b - g * (b - a);
-            let mut d = a + g * (b - a);
-            let (mut fc, mut fd) = (objective(c), objective(d));
-            for _ in 0..40 {
-                if fc < fd {
-                    b = d;
-                    d = c;
-                    fd = fc;
-                    c = b - g * (b - a);
-                    fc = objective(c);
-                } else {
-                    a = c;
-                    c = d;
-                    fc = fd;
-                    d = a + g * (b - a);
-                    fd = objective(d);
-                }
-            }
-            0.5 * (a + b)
-        }
-    };
-    let used_ll = log_lambda - settings.smoothing_factor.log10();
-    let mut store = Store {
-        xp: vec![[0.0; 3]; n],
-        pp: vec![[[0.0; 3]; 3]; n],
-        xf: vec![[0.0; 3]; n],
-        pf: vec![[[0.0; 3]; 3]; n],
-    };
-    let (_, sigma2) = kalman(y, dt, 10f64.powf(used_ll), Some(&mut store))?;
-    // RTS backward pass
-    let m = model(dt, 10f64.powf(used_ll));
-    let ft = transpose(&m.f);
-    let mut xs = store.xf.clone();
-    for k in (0..n - 1).rev() {
-        let inv = inverse_spd(&store.pp[k + 1])?;
-        let c = mat_mul(&mat_mul(&store.pf[k], &ft), &inv);
-        let d = [
-            xs[k + 1][0] - store.xp[k + 1][0],
-            xs[k + 1][1] - store.xp[k + 1][1],
-            xs[k + 1][2] - store.xp[k + 1][2],
-        ];
-        for i in 0..3 {
-            xs[k][i] = store.xf[k][i] + c[i][0] * d[0] + c[i][1] * d[1] + c[i][2] * d[2];
-        }
+    match settings.order {
+        4 => smooth_d::<4>(y, dt, settings),
+        5 => smooth_d::<5>(y, dt, settings),
+        6 => smooth_d::<6>(y, dt, settings),
+        7 => smooth_d::<7>(y, dt, settings),
+        _ => smooth_d::<3>(y, dt, settings),
     }
-    Some(Smoothed {
-        value: xs.iter().map(|x| x[0]).collect(),
-        rate: xs.iter().map(|x| x[1] / dt).collect(),
-        accel: xs.iter().map(|x| x[2] / (dt * dt)).collect(),
-        log_lambda: used_ll,
-        noise_sd: sigma2.sqrt(),
-    })
 }
 
 #[cfg(test)]
@@ -430,6 +494,41 @@ mod tests {
             .map(|k| (s.accel[k] + w * w * (w * k as f64 * dt).sin()).abs())
             .fold(0.0f64, f64::max);
         assert!(ea < 6.0, "accel error with more smoothing {ea}");
+    }
+
+    #[test]
+    fn higher_orders_reproduce_polynomials_of_degree_below_m() {
+        // m = 5 penalises f⁽⁵⁾: a quartic is in the null space and is reproduced with its
+        // exact derivatives whatever λ (here heavy smoothing).
+        let dt = 0.01;
+        let f = |t: f64| 0.3 - t + 0.5 * t * t + 0.8 * t.powi(3) - 0.4 * t.powi(4);
+        let d1 = |t: f64| -1.0 + t + 2.4 * t * t - 1.6 * t.powi(3);
+        let d2 = |t: f64| 1.0 + 4.8 * t - 4.8 * t * t;
+        let y: Vec<f64> = (0..150).map(|k| f(k as f64 * dt)).collect();
+        for order in [4, 5] {
+            let st = SplineSettings {
+                order,
+                log_lambda: Some(if order == 4 { 6.0 } else { 10.0 }),
+                ..Default::default()
+            };
+            let s = smooth_spline(&y, dt, &st).expect("smoothed");
+            for k in 0..150 {
+                let t = k as f64 * dt;
+                if order == 5 {
+                    assert!(
+                        (s.value[k] - f(t)).abs() < 1e-6,
+                        "m5 value at {k}: {:e}",
+                        s.value[k] - f(t)
+                    );
+                    assert!((s.rate[k] - d1(t)).abs() < 1e-3, "m5 rate at {k}");
+                    assert!(
+                        (s.accel[k] - d2(t)).abs() < 5e-2,
+                        "m5 accel at {k}: {}",
+                        s.accel[k] - d2(t)
+                    );
+                }
+            }
+        }
     }
 
     #[test]

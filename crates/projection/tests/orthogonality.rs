@@ -55,7 +55,8 @@ proptest! {
         let metric = Metric::new(&model, &kind).expect("metric");
         let mut rng = common::Normal::new(seed);
         let dir: Vec<f64> = (0..N).map(|_| rng.sample()).collect();
-        let s = ProjectionSettings { metric: kind, chord_steps: chord, ..Default::default() };
+        // converge far below the perturbation so the stopping residual does not blur the defect
+        let s = ProjectionSettings { metric: kind, chord_steps: chord, tolerance: 1e-14, ..Default::default() };
         let mut ws = Workspace::new(&model);
         let mut rel = Vec::new();
         for a in [amp, amp / 8.0] {
@@ -70,7 +71,7 @@ proptest! {
             // (2) the converged correction
             let mut q = q0.clone();
             let rep = project_position_frame(&model, &metric, &s, &mut q, &mut ws);
-            prop_assert!(rep.is_ok() && rep.max_violation_after < 1e-10, "{rep:?}");
+            prop_assert!(rep.is_ok() && rep.max_violation_after < 1e-14, "{rep:?}");
             let dq: Vec<f64> = q.iter().zip(&q0).map(|(x, y)| x - y).collect();
             rel.push(defect(&model, &metric, &q, &dq));
         }
