@@ -1,154 +1,363 @@
-//! Accuracy study on synthetic trials of the four-DOF mechanism: every pipeline variant on
-//! the same noisy trials (several motions, rates, noise levels and seeds), mean over the
-//! four joints of the RMS torque and reaction-force errors, interior and all frames.
+//! Accuracy study (docs/ACCURACY.md): every pipeline variant on the same noisy trials of the
+//! four-DOF mechanism, errors against the truth, filtered-only beside corrected.
 //!
-//!     cargo run --release -p cli --example accuracy_study [-- --quick]
+//!     cargo run --release -p cli --example accuracy_study -- ablation   # synthetic variants
+//!     cargo run --release -p cli --example accuracy_study -- public     # the shared 3 mm file
+//!     cargo run --release -p cli --example accuracy_study -- metrics    # metric × noise table
+//!
+//! Torque = mean over the four joints of the RMS torque error (N·m); force = mean over the
+//! joints of the RMS of |F − F_true| (N); interior = first and last 0.1 s left out.
 
-use cli::accuracy::{compare, input_from_reference, Truth};
-use cli::pipeline::{process_trial, ProcessSettings, Sequence, Smoother};
-use filter::SplineSettings;
+use cli::accuracy::{compare, input_from_reference, Comparison, ErrorSet, Truth};
+use cli::pipeline::{process_trial, ParameterSource, ProcessSettings, Sequence, Smoother};
+use filter::{Cutoff, FilterSettings, SplineSettings};
 use projection::MetricKind;
+
+fn spline(order: usize, factor: f64) -> Smoother {
+    Smoother::Spline(SplineSettings {
+        order,
+        smoothing_factor: factor,
+        ..SplineSettings::default()
+    })
+}
+
+fn butterworth(cutoff: f64) -> Smoother {
+    Smoother::Butterworth {
+        filter: FilterSettings {
+            cutoff: Cutoff::Hz(cutoff),
+            ..FilterSettings::default()
+        },
+        derivative: filter::Method::Central,
+    }
+}
+
+fn markers() -> MetricKind {
+    MetricKind::Markers {
+        regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+    }
+}
+
+/// The ablation rows: (name, settings).
+fn variants() -> Vec<(String, ProcessSettings)> {
+    let d = ProcessSettings::default();
+    let paper = |m: MetricKind| ProcessSettings::paper(6.0, m);
+    vec![
+        (
+            "paper: 6 Hz, project, identity metric".into(),
+            paper(MetricKind::Identity),
+        ),
+        (
+            "paper: 6 Hz, project, unit metric ℓ = 0.1 m".into(),
+            paper(MetricKind::Unit { ell: 0.1 }),
+        ),
+        (
+            "paper: 6 Hz, project, mass metric".into(),
+            paper(MetricKind::Mass),
+        ),
+        (
+            "paper: 6 Hz, project, marker metric".into(),
+            paper(markers()),
+        ),
+        (
+            "paper order, marker metric, model parameters".into(),
+            ProcessSettings {
+                parameters: ParameterSource::Model,
+                ..paper(markers())
+            },
+        ),
+        (
+            "paper order, marker metric, spline m = 5 instead of Butterworth".into(),
+            ProcessSettings {
+                sequence: Sequence::FilterThenProject,
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, Butterworth 6 Hz on natural coordinates, project".into(),
+            ProcessSettings {
+                sequence: Sequence::ProjectThenSmooth,
+                smoother: butterworth(6.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, spline m = 5 on natural coordinates, project".into(),
+            ProcessSettings {
+                sequence: Sequence::ProjectThenSmooth,
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, Butterworth 6 Hz on joint angles".into(),
+            ProcessSettings {
+                smoother: butterworth(6.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, Butterworth 4 Hz on joint angles".into(),
+            ProcessSettings {
+                smoother: butterworth(4.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, spline m = 3 on joint angles".into(),
+            ProcessSettings {
+                smoother: spline(3, 1.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "IK first, spline m = 4 on joint angles".into(),
+            ProcessSettings {
+                smoother: spline(4, 1.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "**default**: IK first, spline m = 5 on joint angles".into(),
+            d.clone(),
+        ),
+        (
+            "IK first, spline m = 6 on joint angles".into(),
+            ProcessSettings {
+                smoother: spline(6, 1.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "default with 3 × the likelihood's smoothing".into(),
+            ProcessSettings {
+                smoother: spline(5, 3.0),
+                ..d.clone()
+            },
+        ),
+        (
+            "default with estimated parameters".into(),
+            ProcessSettings {
+                parameters: ParameterSource::Estimated,
+                ..d.clone()
+            },
+        ),
+        (
+            "Silva–Ambrósio (driven crate, Newton), spline m = 5".into(),
+            ProcessSettings {
+                sequence: Sequence::Driven,
+                ..d
+            },
+        ),
+    ]
+}
 
 fn motions() -> Vec<(String, synth::Motion)> {
     let base = synth::Motion::default();
-    let mut v = vec![("spec".to_string(), base.clone())];
     let mut a = base.clone();
     a.delta_deg = vec![-60.0, 30.0, 45.0, -40.0];
     a.amp_deg = vec![15.0, 10.0, 25.0, 15.0];
     a.freq_hz = vec![1.3, 0.7, 1.2, 2.4];
     a.duration_s = 3.0;
-    v.push(("alt1".into(), a));
-    let mut b = base;
+    let mut b = base.clone();
     b.delta_deg = vec![30.0, -20.0, 70.0, 50.0];
     b.amp_deg = vec![20.0, 20.0, 10.0, 30.0];
     b.freq_hz = vec![0.5, 1.6, 2.0, 1.0];
     b.duration_s = 2.5;
-    v.push(("alt2".into(), b));
-    v
+    vec![
+        ("spec".into(), base),
+        ("alt1".into(), a),
+        ("alt2".into(), b),
+    ]
 }
 
-fn variants() -> Vec<(String, ProcessSettings)> {
-    let spline = |order: usize, f: f64| {
-        Smoother::Spline(SplineSettings {
-            order,
-            smoothing_factor: f,
-            ..SplineSettings::default()
-        })
-    };
-    let mut v = vec![
-        (
-            "paper identity 6Hz".into(),
-            ProcessSettings::paper(6.0, MetricKind::Identity),
-        ),
-        (
-            "paper unit 6Hz".into(),
-            ProcessSettings::paper(6.0, MetricKind::Unit { ell: 0.1 }),
-        ),
-        (
-            "paper markers 6Hz".into(),
-            ProcessSettings::paper(
-                6.0,
-                MetricKind::Markers {
-                    regularization: 1e-4,
-                },
-            ),
-        ),
-    ];
-    for order in [5] {
-        for f in [0.3, 1.0, 3.0] {
-            let s = ProcessSettings {
-                smoother: spline(order, f),
-                ..ProcessSettings::default()
-            };
-            v.push((format!("ik+spline m{order} x{f}"), s));
-        }
-    }
-    for order in [3, 4, 5] {
-        for f in [0.3, 1.0, 3.0] {
-            let s = ProcessSettings {
-                sequence: Sequence::JointAngles,
-                parameters: cli::pipeline::ParameterSource::Model,
-                smoother: spline(order, f),
-                ..ProcessSettings::default()
-            };
-            v.push((format!("angles m{order} x{f}"), s));
-        }
-    }
-    let s = ProcessSettings {
-        sequence: Sequence::FilterThenProject,
-        smoother: spline(3, 30.0),
-        ..ProcessSettings::default()
-    };
-    v.push(("spline x30 then project".into(), s));
-    v
+/// Mean of the four load figures over trials.
+#[derive(Default, Clone)]
+struct Acc {
+    n: usize,
+    c: [f64; 4],
+    f: [f64; 4],
 }
 
-fn main() {
-    let quick = std::env::args().any(|a| a == "--quick");
+impl Acc {
+    fn add(&mut self, c: &Comparison) {
+        let fig =
+            |a: &ErrorSet, b: &ErrorSet| [a.torque_mean, a.force_mean, b.torque_mean, b.force_mean];
+        let x = fig(&c.corrected_interior, &c.corrected_all);
+        let y = fig(&c.filtered_interior, &c.filtered_all);
+        for i in 0..4 {
+            self.c[i] += x[i];
+            self.f[i] += y[i];
+        }
+        self.n += 1;
+    }
+    fn row(&self, name: &str) -> String {
+        let k = self.n.max(1) as f64;
+        format!(
+            "| {name} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            self.c[0] / k,
+            self.c[1] / k,
+            self.c[2] / k,
+            self.c[3] / k,
+            self.f[0] / k,
+            self.f[1] / k,
+            self.f[2] / k,
+            self.f[3] / k
+        )
+    }
+}
+
+const HEADER: &str = "| variant | torque int. | force int. | torque all | force all | filtered-only torque int. | force int. | torque all | force all |\n|---|---|---|---|---|---|---|---|---|";
+
+fn ablation() {
     let model = synth::four_dof_model().expect("model");
-    let noise = if quick {
-        vec![3.0]
-    } else {
-        vec![1.0, 3.0, 10.0]
-    };
-    let rates = if quick {
-        vec![100.0]
-    } else {
-        vec![100.0, 200.0]
-    };
-    let seeds: Vec<u64> = if quick { vec![1] } else { vec![1, 2] };
     let vars = variants();
-    // sums[variant] = (torque_int, force_int, torque_all, force_all, filt_torque_int, filt_force_int, n)
-    let mut rows: Vec<Vec<[f64; 4]>> = vec![Vec::new(); vars.len()];
-    let mut base_rows: Vec<Vec<[f64; 4]>> = vec![Vec::new(); vars.len()];
-    for (mname, m0) in motions() {
-        for &rate in &rates {
+    let noise = [1.0, 3.0, 10.0];
+    let mut total = vec![Acc::default(); vars.len()];
+    let mut by_noise = vec![vec![Acc::default(); vars.len()]; noise.len()];
+    let mut trials = 0;
+    for (_, m0) in motions() {
+        for rate in [100.0, 200.0] {
             let mut m = m0.clone();
             m.rate_hz = rate;
             let r = synth::generate(&model, &m).expect("generate");
             let truth = Truth::from_reference(&model, &r).expect("truth");
-            for &sigma in &noise {
-                for &seed in &seeds {
+            for (ni, &sigma) in noise.iter().enumerate() {
+                for seed in [1u64, 2] {
+                    trials += 1;
                     let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                     let input = input_from_reference(&r, &noisy, rate);
-                    let mut line = format!("{mname:5} {rate:4} Hz {sigma:4} mm s{seed}:");
                     for (vi, (_, s)) in vars.iter().enumerate() {
                         let o = process_trial(&model, &input, s).expect("process");
                         let c = compare(&model, &o, &truth, 0.1);
-                        rows[vi].push([
-                            c.corrected_interior.torque_mean,
-                            c.corrected_interior.force_mean,
-                            c.corrected_all.torque_mean,
-                            c.corrected_all.force_mean,
-                        ]);
-                        base_rows[vi].push([
-                            c.filtered_interior.torque_mean,
-                            c.filtered_interior.force_mean,
-                            c.filtered_all.torque_mean,
-                            c.filtered_all.force_mean,
-                        ]);
-                        line += &format!(" {:.3}", c.corrected_interior.torque_mean);
+                        total[vi].add(&c);
+                        by_noise[ni][vi].add(&c);
                     }
-                    eprintln!("{line}");
                 }
             }
         }
     }
-    println!("| variant | torque int | force int | torque all | force all | filtered-only torque int | force int | torque all | force all |");
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!(
+        "All {trials} trials (3 motions × 100, 200 Hz × σ = 1, 3, 10 mm × 2 seeds):\n\n{HEADER}"
+    );
     for (vi, (name, _)) in vars.iter().enumerate() {
-        let mean =
-            |r: &Vec<[f64; 4]>, i: usize| r.iter().map(|x| x[i]).sum::<f64>() / r.len() as f64;
-        println!(
-            "| {name} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
-            mean(&rows[vi], 0),
-            mean(&rows[vi], 1),
-            mean(&rows[vi], 2),
-            mean(&rows[vi], 3),
-            mean(&base_rows[vi], 0),
-            mean(&base_rows[vi], 1),
-            mean(&base_rows[vi], 2),
-            mean(&base_rows[vi], 3)
-        );
+        println!("{}", total[vi].row(name));
+    }
+    for (ni, sigma) in noise.iter().enumerate() {
+        println!("\nσ = {sigma} mm:\n\n{HEADER}");
+        for (vi, (name, _)) in vars.iter().enumerate() {
+            println!("{}", by_noise[ni][vi].row(name));
+        }
+    }
+}
+
+fn shared() -> std::path::PathBuf {
+    std::env::var_os("KINECON_SHARED")
+        .map(Into::into)
+        .unwrap_or_else(|| {
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
+        })
+}
+
+fn public() {
+    let model = synth::four_dof_model().expect("model");
+    let dir = shared().join("bench/four_dof");
+    let trc = formats::trc::read(dir.join("markers_noisy_3mm.trc"))
+        .expect("trc")
+        .in_metres();
+    let r = synth::generate(&model, &synth::Motion::default()).expect("generate");
+    let markers: Vec<Vec<[f64; 3]>> = (0..trc.n_frames)
+        .map(|k| {
+            model
+                .markers
+                .iter()
+                .map(|mk| trc.get(k, trc.marker_index(&mk.name).expect("marker")))
+                .collect()
+        })
+        .collect();
+    let input = input_from_reference(&r, &markers, trc.rate_hz);
+    let truth = Truth::read(&dir, &model).expect("truth");
+    println!("The shared public case (markers_noisy_3mm.trc, σ = 3 mm, 100 Hz):\n\n{HEADER}");
+    for (name, s) in variants() {
+        let o = process_trial(&model, &input, &s).expect("process");
+        let mut a = Acc::default();
+        a.add(&compare(&model, &o, &truth, 0.1));
+        println!("{}", a.row(&name));
+    }
+}
+
+fn metrics() {
+    let model = synth::four_dof_model().expect("model");
+    let r = synth::generate(&model, &synth::Motion::default()).expect("generate");
+    let truth = Truth::from_reference(&model, &r).expect("truth");
+    let kinds = [
+        MetricKind::Identity,
+        MetricKind::Unit { ell: 0.1 },
+        MetricKind::Mass,
+        markers(),
+    ];
+    println!("The benchmark motion (SPEC, 100 Hz), 4 seeds per noise level; RMS errors of all 48 coordinates (m | 1), rates, accelerations; loads as above.\n");
+    for (seq_name, base) in [
+        (
+            "paper order (Butterworth 6 Hz, then project)",
+            ProcessSettings::paper(6.0, markers()),
+        ),
+        (
+            "kinecon default order (IK, joint-angle spline)",
+            ProcessSettings::default(),
+        ),
+    ] {
+        println!("\n{seq_name}:\n");
+        println!("| σ | metric | frames | q filtered → corrected | q̇ | q̈ | force | torque |\n|---|---|---|---|---|---|---|---|");
+        for sigma in [1.0, 3.0, 10.0] {
+            for kind in &kinds {
+                let mut s = base.clone();
+                s.projection.metric = kind.clone();
+                s.ik_metric = kind.clone();
+                let mut sums = [[0.0f64; 10]; 2];
+                for seed in 1..=4u64 {
+                    let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
+                    let input = input_from_reference(&r, &noisy, 100.0);
+                    let o = process_trial(&model, &input, &s).expect("process");
+                    let c = compare(&model, &o, &truth, 0.1);
+                    for (i, (f, k)) in [
+                        (&c.filtered_interior, &c.corrected_interior),
+                        (&c.filtered_all, &c.corrected_all),
+                    ]
+                    .into_iter()
+                    .enumerate()
+                    {
+                        let v = [
+                            f.position_rms,
+                            k.position_rms,
+                            f.velocity_rms,
+                            k.velocity_rms,
+                            f.acceleration_rms,
+                            k.acceleration_rms,
+                            f.force_mean,
+                            k.force_mean,
+                            f.torque_mean,
+                            k.torque_mean,
+                        ];
+                        for j in 0..10 {
+                            sums[i][j] += v[j] / 4.0;
+                        }
+                    }
+                }
+                for (i, frames) in ["interior", "all"].iter().enumerate() {
+                    let x = sums[i];
+                    println!(
+                        "| {sigma} mm | {} | {frames} | {:.2e} → {:.2e} | {:.3} → {:.3} | {:.2} → {:.2} | {:.3} → {:.3} | {:.3} → {:.3} |",
+                        kind.name(), x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9]
+                    );
+                }
+            }
+        }
+    }
+}
+
+fn main() {
+    match std::env::args().nth(1).as_deref() {
+        Some("public") => public(),
+        Some("metrics") => metrics(),
+        _ => ablation(),
     }
 }

@@ -62,6 +62,11 @@ pub enum Sequence {
     /// through them (consistent by construction; revolute trees only), then projected onto
     /// the manifold of the parameters used.
     JointAngles,
+    /// The Silva–Ambrósio method through the `driven` crate: inverse kinematics, joint
+    /// angles smoothed by the spline, then the driven kinematic analysis (Newton with the
+    /// square Jacobian of constraints + angle drivers, eq. 14 of the paper) frame by frame.
+    /// Revolute joints only; works for closed loops too.
+    Driven,
 }
 
 /// How the coordinates are smoothed (and differentiated).
@@ -563,6 +568,46 @@ pub fn process_trial(
                 &mut k.q,
             );
             lap("position_projection", &mut timings);
+            (k, info, reports)
+        }
+        Sequence::Driven => {
+            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
+            let mut q = measured.clone();
+            let ik_settings = ProjectionSettings {
+                metric: settings.ik_metric.clone(),
+                ..settings.projection.clone()
+            };
+            ik_reports =
+                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            lap("ik_projection", &mut timings);
+            let Smoother::Spline(spline) = &settings.smoother else {
+                return Err(PipelineError::Settings(
+                    "the driven sequence smooths the joint angles with the spline smoother".into(),
+                ));
+            };
+            let dk = driven::silva_ambrosio(&model_used, &q, dt, spline)
+                .map_err(|e| PipelineError::Settings(format!("driven kinematics: {e}")))?;
+            let info = dk
+                .smoothing
+                .iter()
+                .map(|a| ChannelSmoothing {
+                    coordinate: a.joint.clone(),
+                    value: a.log_lambda,
+                    noise_sd: Some(a.noise_sd),
+                })
+                .collect();
+            let mut k = Kinematics {
+                q: dk.q,
+                qd: dk.qd,
+                qdd: dk.qdd,
+            };
+            let reports = projection::project_positions(
+                &model_used,
+                &final_metric,
+                &settings.projection,
+                &mut k.q,
+            );
+            lap("driven_kinematics", &mut timings);
             (k, info, reports)
         }
         Sequence::JointAngles => {

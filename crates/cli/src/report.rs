@@ -79,7 +79,9 @@ pub fn smoother_text(o: &Outcome) -> String {
             )
         }
         Smoother::Spline(s) => format!(
-            "quintic smoothing spline, maximum-likelihood λ ÷ {} per coordinate, log10 λ {}",
+            "smoothing spline of degree {} (penalty on the {}th derivative), maximum-likelihood λ ÷ {} per signal, log10 λ {}",
+            2 * s.order - 1,
+            s.order,
             s.smoothing_factor,
             range("")
         ),

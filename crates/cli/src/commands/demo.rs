@@ -62,6 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         settings: None,
         parameters: None,
         sequence: None,
+        method: None,
         max_gap_frames: None,
         truth: Some(input.clone()),
         trim_s: 0.1,

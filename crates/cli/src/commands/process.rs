@@ -58,10 +58,15 @@ pub struct Args {
     /// from the trial (eq. 9).
     #[arg(long, value_parser = parse_parameters)]
     pub parameters: Option<ParameterSource>,
-    /// Order of operations: filter_then_project (the paper) or project_then_smooth (any
-    /// sequence name of ProcessSettings is accepted).
+    /// Order of operations: joint_angles (default: inverse kinematics, joint angles
+    /// smoothed, model driven through them), project_then_smooth (inverse kinematics, then
+    /// the natural coordinates smoothed and projected), filter_then_project (the paper),
+    /// driven (Silva–Ambrósio through the driven crate's Newton analysis).
     #[arg(long, value_parser = parse_sequence)]
     pub sequence: Option<Sequence>,
+    /// Alias of --sequence: `--method driven` runs the Silva–Ambrósio method.
+    #[arg(long, value_parser = parse_sequence, conflicts_with = "sequence")]
+    pub method: Option<Sequence>,
     /// Longest marker gap (frames) filled by a spline; longer gaps leave their frames empty
     /// and flagged (default 10).
     #[arg(long)]
@@ -114,7 +119,7 @@ fn parse_parameters(s: &str) -> Result<ParameterSource, String> {
 fn parse_sequence(s: &str) -> Result<Sequence, String> {
     let name = s.trim().to_ascii_lowercase().replace('-', "_");
     serde_json::from_value(serde_json::Value::String(name.clone())).map_err(|_| {
-        format!("expected filter_then_project or project_then_smooth (or another sequence of the pipeline), got `{name}`")
+        format!("expected joint_angles, project_then_smooth, filter_then_project or driven, got `{name}`")
     })
 }
 
@@ -204,9 +209,13 @@ pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<Str
         s.parameters = p;
         origin.push("--parameters".into());
     }
-    if let Some(q) = args.sequence {
+    if let Some(q) = args.sequence.or(args.method) {
         s.sequence = q;
-        origin.push("--sequence".into());
+        origin.push(if args.method.is_some() {
+            "--method".into()
+        } else {
+            "--sequence".into()
+        });
     }
     if let Some(g) = args.max_gap_frames {
         s.max_gap_frames = g;
