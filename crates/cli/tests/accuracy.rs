@@ -1,0 +1,111 @@
+//! The accuracy goals on the shared public case (`markers_noisy_3mm.trc`, an independent
+//! engine's truth), with kinecon's default settings and no knowledge of the truth:
+//! better than OpenSim 4.6 and biorbd 1.12 at their best cutoffs (issue figures: OpenSim
+//! 0.121 N·m / 0.40 N interior, 0.500 N·m all frames; biorbd 0.114 N·m / 0.514 N·m).
+
+use cli::accuracy::{compare, Truth};
+use cli::pipeline::{process_trial, ProcessSettings, Sequence, TrialInput};
+use std::path::PathBuf;
+
+fn shared() -> PathBuf {
+    std::env::var_os("KINECON_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
+}
+
+fn public_input(model: &natcoord::Model) -> TrialInput {
+    let dir = shared().join("bench/four_dof");
+    let trc = formats::trc::read(dir.join("markers_noisy_3mm.trc"))
+        .expect("trc")
+        .in_metres();
+    let mut markers = Vec::new();
+    for k in 0..trc.n_frames {
+        for mk in &model.markers {
+            markers.push(trc.get(k, trc.marker_index(&mk.name).expect("marker in TRC")));
+        }
+    }
+    let mot = formats::mot::read(dir.join("external_forces.mot")).expect("mot");
+    let col = |n: &str| mot.column(n).expect("column").to_vec();
+    let (vx, vy, vz, px, py, pz) = (
+        col("tip_vx"),
+        col("tip_vy"),
+        col("tip_vz"),
+        col("tip_px"),
+        col("tip_py"),
+        col("tip_pz"),
+    );
+    let force = invdyn::ExternalForceSeries {
+        name: "tip".into(),
+        body: model.body_index("B4").expect("B4"),
+        time: col("time"),
+        force: (0..vx.len()).map(|i| [vx[i], vy[i], vz[i]]).collect(),
+        point: (0..px.len()).map(|i| [px[i], py[i], pz[i]]).collect(),
+        torque: Vec::new(),
+    };
+    TrialInput {
+        rate_hz: trc.rate_hz,
+        time: (0..trc.n_frames).map(|k| k as f64 / trc.rate_hz).collect(),
+        markers,
+        forces: vec![force],
+    }
+}
+
+fn model() -> natcoord::Model {
+    natcoord::Model::from_file(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
+    )
+    .expect("model")
+}
+
+#[test]
+fn default_settings_beat_opensim_and_biorbd_on_the_public_case() {
+    let model = model();
+    let input = public_input(&model);
+    let o = process_trial(&model, &input, &ProcessSettings::default()).expect("process");
+    let truth = Truth::read(&shared().join("bench/four_dof"), &model).expect("truth");
+    let c = compare(&model, &o, &truth, 0.1);
+    let (ti, fi, ta) = (
+        c.corrected_interior.torque_mean,
+        c.corrected_interior.force_mean,
+        c.corrected_all.torque_mean,
+    );
+    eprintln!("torque interior {ti:.4} N·m, force interior {fi:.4} N, torque all {ta:.4} N·m");
+    assert!(ti <= 0.10, "interior torque {ti}");
+    assert!(fi <= 0.35, "interior force {fi}");
+    assert!(ta <= 0.35, "all-frames torque {ta}");
+    // and consistency pays: corrected beats filtered-only on both loads, both selections
+    assert!(ti < c.filtered_interior.torque_mean && fi < c.filtered_interior.force_mean);
+    assert!(
+        ta < c.filtered_all.torque_mean && c.corrected_all.force_mean < c.filtered_all.force_mean
+    );
+    // and the corrected kinematics are consistent
+    assert!(c.corrected_all.max_constraint < 1e-10);
+}
+
+#[test]
+fn closed_form_joint_angle_drive_and_newton_driven_analysis_agree() {
+    // Two independent implementations of "drive the model through the smoothed joint
+    // angles": the closed-form tree recursion (default) and the driven crate's Newton
+    // analysis with the square Jacobian (Silva–Ambrósio). Same data, same smoothing.
+    let model = model();
+    let input = public_input(&model);
+    let a = process_trial(&model, &input, &ProcessSettings::default()).expect("angles");
+    let b = process_trial(
+        &model,
+        &input,
+        &ProcessSettings {
+            sequence: Sequence::Driven,
+            ..ProcessSettings::default()
+        },
+    )
+    .expect("driven");
+    let worst = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0f64, f64::max)
+    };
+    assert!(worst(&a.corrected.q, &b.corrected.q) < 1e-9);
+    assert!(worst(&a.corrected.qd, &b.corrected.qd) < 1e-7);
+    assert!(worst(&a.corrected.qdd, &b.corrected.qdd) < 1e-5);
+}
