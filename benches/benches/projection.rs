@@ -1,72 +1,81 @@
 //! Projection throughput on the four-DOF benchmark model (48 coordinates, 44 constraints):
 //! one frame of position projection from the σ = 3 mm noisy markers of
 //! `../shared/bench/four_dof/markers_noisy_3mm.trc`, velocity + acceleration projection of
-//! one frame, and a 10,000-frame batch (the 201 frames tiled) serial vs parallel.
-//! Figures in docs/PROJECTION.md ("Performance").
+//! one frame, both together, a 10,000-frame batch (the 201 frames tiled) serial vs
+//! parallel, and position + rates per frame for generated chains of 4–32 bodies.
+//! Figures in docs/PERFORMANCE.md.
 //!
 //! Run: `cargo bench -p kinecon-benches --bench projection`
 
-use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
-use natcoord::{BodyFit, MarkerMap, Model};
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates};
+use natcoord::Model;
 use projection::{
     project_position_frame, project_positions, project_positions_serial, project_rates,
     project_rates_frame, DenseSolver, Metric, MetricKind, ProjectionSettings, Solver, SparseSolver,
     Workspace,
 };
-use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+/// Position then velocity + acceleration projection of one frame, the rates from
+/// precomputed central differences of the projected trajectory.
+#[allow(clippy::too_many_arguments)]
+fn full_frame(
+    model: &Model,
+    metric: &Metric,
+    s: &ProjectionSettings,
+    q: &mut [f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    ws: &mut Workspace,
+) {
+    black_box(project_position_frame(model, metric, s, q, ws));
+    black_box(project_rates_frame(model, metric, q, qd, qdd, ws));
 }
 
-fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared"))
-}
-
-/// Measured coordinates (frames × 48) of the σ = 3 mm noisy markers (TRC in mm).
-fn measured(model: &Model) -> Vec<f64> {
-    let text = std::fs::read_to_string(shared().join("bench/four_dof/markers_noisy_3mm.trc"))
-        .expect("markers_noisy_3mm.trc");
-    let map = MarkerMap::new(model);
-    let n = model.n_coords();
-    let mut fits = vec![BodyFit::Missing; model.bodies.len()];
-    let mut out = Vec::new();
-    for line in text.lines().skip(5).filter(|l| !l.trim().is_empty()) {
-        let v: Vec<f64> = line
-            .split('\t')
-            .skip(2)
-            .map(|x| x.trim().parse::<f64>().expect("number") / 1000.0)
+/// Position + rates per frame for a generated N-body chain (σ = 3 mm on the points).
+fn model_size(c: &mut Criterion) {
+    let mut g = c.benchmark_group("projection_model_size");
+    g.throughput(Throughput::Elements(1));
+    for bodies in [4usize, 8, 16, 32] {
+        let model = chain_model(bodies);
+        let n = model.n_coords();
+        let settings = ProjectionSettings::default();
+        let metric = Metric::new(&model, &settings.metric).expect("metric");
+        let frames = 64;
+        let q0 = noisy_frames(&model, frames, 0.003, 11);
+        let mut p = q0.clone();
+        project_positions(&model, &metric, &settings, &mut p);
+        let qd0: Vec<f64> = noisy_frames(&model, frames, 0.01, 12)
+            .iter()
+            .zip(&p)
+            .map(|(a, b)| 10.0 * (a - b))
             .collect();
-        let mk: Vec<[f64; 3]> = v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let mut q = vec![0.0; n];
-        map.measured_coordinates(model, &mk, &mut q, &mut fits);
-        out.extend(q);
+        let qdd0: Vec<f64> = qd0.iter().map(|x| 30.0 * x).collect();
+        let mut ws = Workspace::new(&model);
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut f = 0;
+        g.bench_with_input(
+            BenchmarkId::new("position_rates", bodies),
+            &bodies,
+            |b, _| {
+                b.iter(|| {
+                    let s = f * n..(f + 1) * n;
+                    q.copy_from_slice(&q0[s.clone()]);
+                    qd.copy_from_slice(&qd0[s.clone()]);
+                    qdd.copy_from_slice(&qdd0[s]);
+                    f = (f + 1) % frames;
+                    full_frame(
+                        &model, &metric, &settings, &mut q, &mut qd, &mut qdd, &mut ws,
+                    )
+                })
+            },
+        );
     }
-    out
-}
-
-/// Central-difference rates of a trajectory (100 Hz), one-sided at the ends.
-fn rates(q: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let frames = q.len() / n;
-    let h = 0.01;
-    let mut qd = vec![0.0; q.len()];
-    let mut qdd = vec![0.0; q.len()];
-    for f in 0..frames {
-        let (a, b) = (f.saturating_sub(1), (f + 1).min(frames - 1));
-        let c = f.clamp(1, frames - 2);
-        for i in 0..n {
-            qd[f * n + i] = (q[b * n + i] - q[a * n + i]) / (h * (b - a) as f64);
-            qdd[f * n + i] =
-                (q[(c + 1) * n + i] - 2.0 * q[c * n + i] + q[(c - 1) * n + i]) / (h * h);
-        }
-    }
-    (qd, qdd)
+    g.finish();
 }
 
 fn bench(c: &mut Criterion) {
-    let model = Model::from_file(root().join("examples/four_dof/model.json")).expect("model");
+    let model = four_dof();
     let n = model.n_coords();
     let q0 = measured(&model);
     let frames = q0.len() / n;
@@ -147,6 +156,23 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    {
+        let mut ws = Workspace::new(&model);
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut f = 0;
+        g.bench_function("position_and_rates_unit_sparse", |b| {
+            b.iter(|| {
+                let s = f * n..(f + 1) * n;
+                q.copy_from_slice(&q0[s.clone()]);
+                qd.copy_from_slice(&qd0[s.clone()]);
+                qdd.copy_from_slice(&qdd0[s]);
+                f = (f + 1) % frames;
+                full_frame(
+                    &model, &metric, &settings, &mut q, &mut qd, &mut qdd, &mut ws,
+                )
+            })
+        });
+    }
     g.finish();
 
     // 10,000 frames: the 201 measured frames tiled.
@@ -207,5 +233,5 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+criterion_group!(benches, bench, model_size);
 criterion_main!(benches);

@@ -49,7 +49,8 @@ fn main() {
         }
     };
     let n = model.n_coords();
-    let frames = 2000;
+    // schedstat counts in scheduler ticks (4 ms here): long runs keep that below 2 %.
+    let frames = 20_000;
     let q0 = tile(&q0, n, frames);
     let settings = ProjectionSettings::default();
     let metric = Metric::new(&model, &settings.metric).expect("metric");
@@ -77,7 +78,7 @@ fn main() {
     println!("Newton steps per frame (count by 0..7): {iters:?}");
     let projected = q.clone();
     let (qd0, qdd0) = rates(&projected, n);
-    let tp = best(15, || {
+    let tp = best(5, || {
         q.copy_from_slice(&q0);
         for qf in q.chunks_mut(n) {
             black_box(project_position_frame(
@@ -86,7 +87,7 @@ fn main() {
         }
     });
     let (mut qd, mut qdd) = (qd0.clone(), qdd0.clone());
-    let tr = best(15, || {
+    let tr = best(5, || {
         qd.copy_from_slice(&qd0);
         qdd.copy_from_slice(&qdd0);
         for ((qf, v), a) in projected
@@ -100,7 +101,7 @@ fn main() {
     let mut iws = invdyn::Workspace::new(&model);
     let mut fd = invdyn::FrameDynamics::default();
     let ids = invdyn::InvDynSettings::default();
-    let ti = best(15, || {
+    let ti = best(5, || {
         for ((qf, v), a) in projected.chunks(n).zip(qd.chunks(n)).zip(qdd.chunks(n)) {
             invdyn::inverse_dynamics_frame(&model, &ids, qf, v, a, &[], &mut iws, &mut fd);
             black_box(&fd);

@@ -1,12 +1,19 @@
 //! A small in-place LU factorisation with partial pivoting, on caller-owned buffers, for the
 //! square n × n systems of the physical formulation (n = 48 for the benchmark): no
-//! allocation per frame.
+//! allocation per frame. Tree-structured models solve the same system body by body
+//! (12 × 12 blocks, [`lu_factor_scaled`]).
 
 /// Factorises the row-major n × n matrix `a` in place (PA = LU, unit lower L) and records
 /// the row permutation in `piv`. Returns false when a pivot is below `tol` times the largest
 /// absolute entry of the matrix (numerically singular).
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize], tol: f64) -> bool {
     let scale = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    lu_factor_scaled(a, n, piv, tol, scale)
+}
+
+/// [`lu_factor`] with the scale of the pivot test given: a pivot below `tol · scale` is
+/// singular (used for the diagonal blocks of a larger system, with that system's scale).
+pub fn lu_factor_scaled(a: &mut [f64], n: usize, piv: &mut [usize], tol: f64, scale: f64) -> bool {
     if !(scale.is_finite()) || scale == 0.0 {
         return false;
     }

@@ -186,6 +186,184 @@ pub struct Workspace {
     tmp: Vec<f64>,
     qe: Vec<f64>,
     c: Vec<f64>,
+    /// Body-by-body elimination plan of the physical system (tree-structured models).
+    tree: Option<TreePlan>,
+    blk: Vec<f64>,
+}
+
+/// The physical system Aᵀ[λ; μ] = Q_e − M q̈ of a tree-structured model, solved body by
+/// body from the leaves to the root: the 12 equations of body b (its coordinates) hold the
+/// multipliers of its 6 rigid-body rows, of its parent joint's rows and drivers (12 in all
+/// for revolute and spherical joints) — its own unknowns — and those of its children's
+/// joints, already known. Each body is then one 12 × 12 LU (≈ 1.2k flops) instead of a
+/// share of the dense 48 × 48 LU (≈ 74k flops for the four-DOF model).
+#[derive(Clone, Debug)]
+struct TreePlan {
+    /// Bodies, children before parents.
+    order: Vec<usize>,
+    /// Per body, its 12 unknowns (column indices of Aᵀ: r < m constraint rows, m + d drivers).
+    own: Vec<[usize; NB]>,
+    /// Per body, the already known columns that touch it: `known[known_ptr[b]..known_ptr[b+1]]`.
+    known_ptr: Vec<usize>,
+    known: Vec<usize>,
+}
+
+impl TreePlan {
+    fn new(model: &Model) -> Option<TreePlan> {
+        let nb = model.bodies.len();
+        let (m, nd) = (model.n_constraints(), model.n_drivers());
+        if m + nd != model.n_coords() {
+            return None;
+        }
+        // parent joint of each body (exactly one)
+        let mut pj = vec![usize::MAX; nb];
+        for (j, joint) in model.joints.iter().enumerate() {
+            if pj[joint.child] != usize::MAX {
+                return None;
+            }
+            pj[joint.child] = j;
+        }
+        if pj.contains(&usize::MAX) {
+            return None;
+        }
+        // depth (cycle ⇒ no plan)
+        let mut depth = vec![0usize; nb];
+        for (b, d) in depth.iter_mut().enumerate() {
+            let mut c = b;
+            while let Some(p) = model.joints[pj[c]].parent {
+                *d += 1;
+                c = p;
+                if *d > nb {
+                    return None;
+                }
+            }
+        }
+        let mut order: Vec<usize> = (0..nb).collect();
+        order.sort_by_key(|&b| (std::cmp::Reverse(depth[b]), b));
+        let mut owner = vec![usize::MAX; m + nd];
+        let mut own = vec![[0usize; NB]; nb];
+        for b in 0..nb {
+            let joint = &model.joints[pj[b]];
+            let mut cols: Vec<usize> = model
+                .constraints
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| matches!(c.origin, natcoord::Origin::RigidBody { body, .. } if body == b))
+                .map(|(r, _)| r)
+                .collect();
+            cols.extend_from_slice(&joint.point_rows);
+            cols.extend_from_slice(&joint.axis_rows);
+            cols.extend((0..joint.n_drivers).map(|k| m + joint.driver_offset + k));
+            if cols.len() != NB {
+                return None;
+            }
+            for (k, &c) in cols.iter().enumerate() {
+                if owner[c] != usize::MAX {
+                    return None;
+                }
+                owner[c] = b;
+                own[b][k] = c;
+            }
+        }
+        if owner.contains(&usize::MAX) {
+            return None;
+        }
+        // columns touching each body
+        let pat = model.pattern();
+        let mut touch: Vec<Vec<usize>> = vec![Vec::new(); nb];
+        for r in 0..m {
+            for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
+                touch[s / NB].push(r);
+            }
+        }
+        for joint in &model.joints {
+            for k in 0..joint.n_drivers {
+                let c = m + joint.driver_offset + k;
+                touch[joint.child].push(c);
+                if let Some(p) = joint.parent {
+                    touch[p].push(c);
+                }
+            }
+        }
+        let mut rank = vec![0; nb];
+        for (i, &b) in order.iter().enumerate() {
+            rank[b] = i;
+        }
+        let mut known_ptr = vec![0];
+        let mut known = Vec::new();
+        for (b, t) in touch.iter_mut().enumerate() {
+            t.sort_unstable();
+            t.dedup();
+            for &c in t.iter() {
+                if owner[c] != b {
+                    // must be solved before b
+                    if rank[owner[c]] >= rank[b] {
+                        return None;
+                    }
+                    known.push(c);
+                }
+            }
+            known_ptr.push(known.len());
+        }
+        Some(TreePlan {
+            order,
+            own,
+            known_ptr,
+            known,
+        })
+    }
+
+    /// Solves Aᵀ x = rhs (x: m + nd) with Aᵀ[i][k] = jac[k][i] (k < m), drv[k − m][i].
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &self,
+        n: usize,
+        m: usize,
+        jac: &[f64],
+        drv: &[f64],
+        rhs: &[f64],
+        tol: f64,
+        blk: &mut [f64],
+        piv: &mut [usize],
+        x: &mut [f64],
+    ) -> bool {
+        let scale = jac[..m * n]
+            .iter()
+            .chain(&drv[..(n - m) * n])
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let col = |k: usize, i: usize| {
+            if k < m {
+                jac[k * n + i]
+            } else {
+                drv[(k - m) * n + i]
+            }
+        };
+        for &b in &self.order {
+            let o = NB * b;
+            let mut r = [0.0f64; NB];
+            for (i, ri) in r.iter_mut().enumerate() {
+                let mut s = rhs[o + i];
+                for &k in &self.known[self.known_ptr[b]..self.known_ptr[b + 1]] {
+                    s -= col(k, o + i) * x[k];
+                }
+                *ri = s;
+            }
+            let a = &mut blk[..NB * NB];
+            for i in 0..NB {
+                for (j, &k) in self.own[b].iter().enumerate() {
+                    a[i * NB + j] = col(k, o + i);
+                }
+            }
+            if !dense::lu_factor_scaled(a, NB, &mut piv[..NB], tol, scale) {
+                return false;
+            }
+            dense::lu_solve(a, NB, &piv[..NB], &mut r);
+            for (j, &k) in self.own[b].iter().enumerate() {
+                x[k] = r[j];
+            }
+        }
+        true
+    }
 }
 
 impl Workspace {
@@ -207,6 +385,8 @@ impl Workspace {
             tmp: vec![0.0; n.max(k)],
             qe: vec![0.0; n],
             c: vec![0.0; m],
+            tree: TreePlan::new(model),
+            blk: vec![0.0; NB * NB],
         }
     }
 }
@@ -301,10 +481,17 @@ pub fn inverse_dynamics_frame(
     model.jacobian(q, &mut ws.jac);
     model.qd_rhs(q, qd, &mut ws.c);
     let (mut vel, mut acc) = (0.0f64, 0.0f64);
+    let pat = model.pattern();
     for r in 0..m {
         let row = &ws.jac[r * n..(r + 1) * n];
-        let v: f64 = row.iter().zip(qd).map(|(a, b)| a * b).sum();
-        let a: f64 = row.iter().zip(qdd).map(|(a, b)| a * b).sum();
+        let (mut v, mut a) = (0.0, 0.0);
+        // only the row's nonzero 3-blocks
+        for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
+            for d in s..s + 3 {
+                v += row[d] * qd[d];
+                a += row[d] * qdd[d];
+            }
+        }
         vel = vel.max(v.abs());
         acc = acc.max((a - ws.c[r]).abs());
     }
@@ -329,25 +516,45 @@ pub fn inverse_dynamics_frame(
     let mu = &mut mu[..nd.min(64)];
     let ok = match settings.formulation {
         Formulation::Physical => {
-            // Aᵀ with A = [C_q; G] (n × n): At[i][r] = A[r][i]
-            for r in 0..m {
-                for i in 0..n {
-                    ws.a[i * n + r] = ws.jac[r * n + i];
+            if let Some(tree) = ws.tree.as_ref() {
+                if tree.solve(
+                    n,
+                    m,
+                    &ws.jac,
+                    &ws.drv,
+                    &ws.rhs,
+                    settings.singular_tolerance,
+                    &mut ws.blk,
+                    &mut ws.piv,
+                    &mut ws.tmp[..n],
+                ) {
+                    out.lambda.copy_from_slice(&ws.tmp[..m]);
+                    mu.copy_from_slice(&ws.tmp[m..m + nd]);
+                    true
+                } else {
+                    false
                 }
-            }
-            for d in 0..nd {
-                for i in 0..n {
-                    ws.a[i * n + m + d] = ws.drv[d * n + i];
-                }
-            }
-            if dense::lu_factor(&mut ws.a, n, &mut ws.piv, settings.singular_tolerance) {
-                ws.tmp[..n].copy_from_slice(&ws.rhs);
-                dense::lu_solve(&ws.a, n, &ws.piv, &mut ws.tmp[..n]);
-                out.lambda.copy_from_slice(&ws.tmp[..m]);
-                mu.copy_from_slice(&ws.tmp[m..m + nd]);
-                true
             } else {
-                false
+                // Aᵀ with A = [C_q; G] (n × n): At[i][r] = A[r][i]
+                for r in 0..m {
+                    for i in 0..n {
+                        ws.a[i * n + r] = ws.jac[r * n + i];
+                    }
+                }
+                for d in 0..nd {
+                    for i in 0..n {
+                        ws.a[i * n + m + d] = ws.drv[d * n + i];
+                    }
+                }
+                if dense::lu_factor(&mut ws.a, n, &mut ws.piv, settings.singular_tolerance) {
+                    ws.tmp[..n].copy_from_slice(&ws.rhs);
+                    dense::lu_solve(&ws.a, n, &ws.piv, &mut ws.tmp[..n]);
+                    out.lambda.copy_from_slice(&ws.tmp[..m]);
+                    mu.copy_from_slice(&ws.tmp[m..m + nd]);
+                    true
+                } else {
+                    false
+                }
             }
         }
         Formulation::NullSpace => nullspace::solve(
@@ -376,21 +583,28 @@ pub fn inverse_dynamics_frame(
     // Residual of the equations of motion with the multipliers found:
     // r = Q_e − M q̈ − C_qᵀλ − Gᵀμ (physical), r = Q_e − M q̈ − C_qᵀλ − B λ_f (null space;
     // `ws.qe` then holds F_f = B λ_f).
-    let mut eom = 0.0f64;
-    for i in 0..n {
-        let mut s = ws.rhs[i];
-        for r in 0..m {
-            s -= ws.jac[r * n + i] * out.lambda[r];
-        }
-        if settings.formulation == Formulation::Physical {
-            for d in 0..nd {
-                s -= ws.drv[d * n + i] * mu[d];
+    let res = &mut ws.tmp[..n];
+    res.copy_from_slice(&ws.rhs);
+    for r in 0..m {
+        let lam = out.lambda[r];
+        for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
+            for d in s..s + 3 {
+                res[d] -= ws.jac[r * n + d] * lam;
             }
-        } else {
-            s -= ws.qe[i];
         }
-        eom = eom.max(s.abs());
     }
+    if settings.formulation == Formulation::Physical {
+        for d in 0..nd {
+            for (x, g) in res.iter_mut().zip(&ws.drv[d * n..(d + 1) * n]) {
+                *x -= g * mu[d];
+            }
+        }
+    } else {
+        for (x, f) in res.iter_mut().zip(&ws.qe) {
+            *x -= f;
+        }
+    }
+    let eom = max_abs(res);
     out.residuals = FrameResiduals {
         equations_of_motion: eom,
         position: pos,
@@ -527,4 +741,48 @@ pub fn loads_row(model: &Model, fd: &FrameDynamics) -> Vec<f64> {
         r.extend_from_slice(&jl.moment);
     }
     r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tree_elimination_matches_the_dense_lu() {
+        let model = Model::from_json_str(
+            include_str!("../../../examples/four_dof/model.json"),
+            "four_dof",
+        )
+        .expect("model");
+        let n = model.n_coords();
+        let q = model.reference_q();
+        let qd: Vec<f64> = (0..n).map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.1).collect();
+        let qdd: Vec<f64> = (0..n).map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.3).collect();
+        let loads = [AppliedLoad {
+            body: 3,
+            force: [1.0, -2.0, 3.0],
+            point: [0.4, 0.0, -0.8],
+            torque: [0.1, 0.0, 0.2],
+        }];
+        let s = InvDynSettings::default();
+        let mut tree_ws = Workspace::new(&model);
+        assert!(tree_ws.tree.is_some(), "the four-DOF chain is a tree");
+        let mut dense_ws = Workspace::new(&model);
+        dense_ws.tree = None;
+        let (mut a, mut b) = (FrameDynamics::default(), FrameDynamics::default());
+        inverse_dynamics_frame(&model, &s, &q, &qd, &qdd, &loads, &mut tree_ws, &mut a);
+        inverse_dynamics_frame(&model, &s, &q, &qd, &qdd, &loads, &mut dense_ws, &mut b);
+        assert_eq!(a.status, DynStatus::Solved);
+        assert_eq!(b.status, DynStatus::Solved);
+        for (x, y) in a.lambda.iter().zip(&b.lambda) {
+            assert!((x - y).abs() <= 1e-10 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+        for (x, y) in a.joints.iter().zip(&b.joints) {
+            for k in 0..3 {
+                assert!((x.torque[k] - y.torque[k]).abs() < 1e-10);
+                assert!((x.force[k] - y.force[k]).abs() < 1e-10);
+            }
+        }
+        assert!(a.residuals.equations_of_motion < 1e-10);
+    }
 }

@@ -1,0 +1,112 @@
+//! How cost grows: frames from 1,000 to 1,000,000 (four-DOF model) and model size from 4 to
+//! 32 bodies (generated revolute chain), for position projection, rate projection and
+//! inverse dynamics, serial (one thread) — wall time and on-CPU time of the thread — and the
+//! process's peak resident memory (VmHWM) after each size.
+//!
+//!     cargo run --release -p kinecon-benches --example scaling [-- frames|bodies]
+
+use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates, tile};
+use natcoord::Model;
+use projection::{project_positions_serial, Metric, ProjectionSettings, SparseSolver, Workspace};
+use std::time::Instant;
+
+fn cpu_time() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map(|ns| ns * 1e-9)
+        .unwrap_or(f64::NAN)
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map(|kb| kb / 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+/// (wall, cpu) seconds of f.
+fn timed<F: FnOnce()>(f: F) -> (f64, f64) {
+    let (t, c) = (Instant::now(), cpu_time());
+    f();
+    (t.elapsed().as_secs_f64(), cpu_time() - c)
+}
+
+/// Serial position projection, rate projection and inverse dynamics of `q0` (frames × n):
+/// returns µs per frame (cpu) for each and the total wall time.
+fn run(model: &Model, q0: &[f64]) -> [f64; 4] {
+    let n = model.n_coords();
+    let frames = q0.len() / n;
+    let settings = ProjectionSettings::default();
+    let metric = Metric::new(model, &settings.metric).expect("metric");
+    let mut q = q0.to_vec();
+    let (w1, c1) = timed(|| {
+        project_positions_serial(model, &SparseSolver, &metric, &settings, &mut q).expect("dims");
+    });
+    let (mut qd, mut qdd) = rates(&q, n);
+    let mut ws = Workspace::new(model);
+    let (w2, c2) = timed(|| {
+        for ((qf, v), a) in q.chunks(n).zip(qd.chunks_mut(n)).zip(qdd.chunks_mut(n)) {
+            projection::project_rates_frame(model, &metric, qf, v, a, &mut ws);
+        }
+    });
+    let ids = invdyn::InvDynSettings::default();
+    let mut iws = invdyn::Workspace::new(model);
+    let mut out = invdyn::FrameDynamics::default();
+    let (w3, c3) = timed(|| {
+        for ((qf, v), a) in q.chunks(n).zip(qd.chunks(n)).zip(qdd.chunks(n)) {
+            invdyn::inverse_dynamics_frame(model, &ids, qf, v, a, &[], &mut iws, &mut out);
+        }
+    });
+    let us = |c: f64| c / frames as f64 * 1e6;
+    [us(c1), us(c2), us(c3), w1 + w2 + w3]
+}
+
+fn main() {
+    let what = std::env::args().nth(1).unwrap_or_default();
+    if what.is_empty() || what == "frames" {
+        let model = four_dof();
+        let n = model.n_coords();
+        let base = measured(&model);
+        println!("| frames | position µs/frame | rates µs/frame | invdyn µs/frame | wall s (all three) | peak RSS MB |");
+        println!("|---|---|---|---|---|---|");
+        for frames in [1_000usize, 10_000, 100_000, 1_000_000] {
+            let q0 = tile(&base, n, frames);
+            let r = run(&model, &q0);
+            drop(q0);
+            println!(
+                "| {frames} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} |",
+                r[0],
+                r[1],
+                r[2],
+                r[3],
+                peak_rss_mb()
+            );
+        }
+    }
+    if what.is_empty() || what == "bodies" {
+        println!("| bodies | n | m | envelope of L | flops/factorisation | position µs/frame | rates µs/frame | invdyn µs/frame |");
+        println!("|---|---|---|---|---|---|---|---|");
+        for bodies in [4usize, 8, 16, 32] {
+            let model = chain_model(bodies);
+            let sym = projection::SparseSymbolic::new(&model);
+            let q0 = noisy_frames(&model, 2_000, 0.003, 5);
+            let r = run(&model, &q0);
+            println!(
+                "| {bodies} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} |",
+                model.n_coords(),
+                model.n_constraints(),
+                sym.envelope_size(),
+                sym.flops().factor(),
+                r[0],
+                r[1],
+                r[2]
+            );
+        }
+    }
+}
