@@ -31,6 +31,17 @@ where
         .map_err(|e| FormatError::io(path, "cannot write", e.into_error()))?;
     file.sync_all()
         .map_err(|e| FormatError::io(path, "cannot write", e))?;
+    // The temporary file is created private (0600); an output gets ordinary permissions
+    // (0644 before the umask-free rename), or those of the file it replaces.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(path)
+            .map(|m| m.permissions().mode() & 0o777)
+            .unwrap_or(0o644);
+        file.set_permissions(std::fs::Permissions::from_mode(mode))
+            .map_err(|e| FormatError::io(path, "cannot set the permissions of", e))?;
+    }
     drop(file);
     tmp_path
         .persist(path)
