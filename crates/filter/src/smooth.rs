@@ -216,6 +216,11 @@ fn kalman<const D: usize>(
     let mut sum_logs = 0.0;
     let mut used = 0usize;
     let mut seen = 0usize;
+    // Once the Riccati recursion has converged (uniform sampling, no missing sample), the
+    // predicted covariance, the gain and the innovation variance stay constant: the
+    // covariance arithmetic is skipped until a missing sample breaks the steady state.
+    let mut steady: Option<(M<D>, [f64; D], f64, M<D>)> = None; // (pp, gain, S, pf)
+    let mut last_pp: Option<M<D>> = None;
     for (k, &yk) in y.iter().enumerate() {
         if k > 0 {
             let mut xp = [0.0; D];
@@ -224,39 +229,66 @@ fn kalman<const D: usize>(
                     xp[i] += f[i][j] * x[j];
                 }
             }
-            let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
-            for i in 0..D {
-                for j in 0..D {
-                    pp[i][j] += q[i][j];
+            x = xp;
+            match &steady {
+                Some((pp, ..)) => p = *pp,
+                None => {
+                    let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
+                    for i in 0..D {
+                        for j in 0..D {
+                            pp[i][j] += q[i][j];
+                        }
+                    }
+                    p = pp;
                 }
             }
-            x = xp;
-            p = pp;
         }
         if let Some(s) = store.as_deref_mut() {
             s.xp[k] = x;
             s.pp[k] = p;
         }
         if yk.is_finite() {
-            let sv = p[0][0] + 1.0;
             let e = yk - x[0];
-            let mut g = [0.0; D];
-            for i in 0..D {
-                g[i] = p[i][0] / sv;
-                x[i] += g[i] * e;
-            }
-            let row0 = p[0];
-            for i in 0..D {
-                for j in 0..D {
-                    p[i][j] -= g[i] * row0[j];
+            let sv;
+            if let Some((_, g, s_st, pf)) = &steady {
+                sv = *s_st;
+                for i in 0..D {
+                    x[i] += g[i] * e;
                 }
-            }
-            for i in 0..D {
-                for j in i + 1..D {
-                    let a = 0.5 * (p[i][j] + p[j][i]);
-                    p[i][j] = a;
-                    p[j][i] = a;
+                p = *pf;
+            } else {
+                let pp_now = p;
+                sv = p[0][0] + 1.0;
+                let mut g = [0.0; D];
+                for i in 0..D {
+                    g[i] = p[i][0] / sv;
+                    x[i] += g[i] * e;
                 }
+                let row0 = p[0];
+                for i in 0..D {
+                    for j in 0..D {
+                        p[i][j] -= g[i] * row0[j];
+                    }
+                }
+                for i in 0..D {
+                    for j in i + 1..D {
+                        let a = 0.5 * (p[i][j] + p[j][i]);
+                        p[i][j] = a;
+                        p[j][i] = a;
+                    }
+                }
+                if let Some(prev) = last_pp {
+                    let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let diff = pp_now
+                        .iter()
+                        .flatten()
+                        .zip(prev.iter().flatten())
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    if seen > 2 * D && diff <= 1e-15 * scale {
+                        steady = Some((pp_now, g, sv, p));
+                    }
+                }
+                last_pp = Some(pp_now);
             }
             seen += 1;
             if seen > D {
@@ -264,6 +296,9 @@ fn kalman<const D: usize>(
                 sum_logs += sv.ln();
                 used += 1;
             }
+        } else {
+            steady = None;
+            last_pp = None;
         }
         if let Some(s) = store.as_deref_mut() {
             s.xf[k] = x;
@@ -307,7 +342,7 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
 
 fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     // coarse grid, then golden section around the best grid point
-    let steps = 30;
+    let steps = 16;
     let mut best = (lo, f64::INFINITY);
     for i in 0..=steps {
         let ll = lo + (hi - lo) * i as f64 / steps as f64;
@@ -322,7 +357,7 @@ fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);
     let (mut fc, mut fd) = (objective(c), objective(d));
-    for _ in 0..25 {
+    for _ in 0..16 {
         if fc < fd {
             b = d;
             d = c;
