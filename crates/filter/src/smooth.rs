@@ -284,7 +284,7 @@ fn kalman<const D: usize>(
                         .flatten()
                         .zip(prev.iter().flatten())
                         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                    if seen > 2 * D && diff <= 1e-15 * scale {
+                    if seen > 2 * D && diff <= 1e-13 * scale {
                         steady = Some((pp_now, g, sv, p));
                     }
                 }
@@ -322,9 +322,15 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
     let (f, _) = model::<D>(h, lambda);
     let ft = transpose(&f);
     let mut xs = s.xf.clone();
+    let mut c = [[0.0; D]; D];
     for k in (0..n.saturating_sub(1)).rev() {
-        let inv = inverse(&s.pp[k + 1])?;
-        let c = mat_mul(&mat_mul(&s.pf[k], &ft), &inv);
+        // In the filter's steady state the covariances are exact copies: the smoother gain
+        // C = P_k|k Fᵀ P_k+1|k⁻¹ is then the previous step's.
+        let same = k + 2 < n && s.pf[k] == s.pf[k + 1] && s.pp[k + 1] == s.pp[k + 2];
+        if !same {
+            let inv = inverse(&s.pp[k + 1])?;
+            c = mat_mul(&mat_mul(&s.pf[k], &ft), &inv);
+        }
         let mut d = [0.0; D];
         for i in 0..D {
             d[i] = xs[k + 1][i] - s.xp[k + 1][i];
