@@ -189,6 +189,27 @@ pub struct Workspace {
     /// Body-by-body elimination plan of the physical system (tree-structured models).
     tree: Option<TreePlan>,
     blk: Vec<f64>,
+    /// (driver row, first coordinate) of the body blocks the driver rows touch.
+    drv_blocks: Vec<(usize, usize)>,
+    /// C_q's nonzero 3-blocks (`natcoord::JacobianPattern` order), scattered into `jac`,
+    /// whose other entries stay zero: forming C_q costs O(nonzeros), not O(m n).
+    jvals: Vec<f64>,
+}
+
+/// (driver row, first coordinate) of every body block a driver row can touch (the joint's
+/// child and parent); the driver rows are zero elsewhere.
+fn driver_blocks(model: &Model) -> Vec<(usize, usize)> {
+    let mut v = Vec::new();
+    for joint in &model.joints {
+        for k in 0..joint.n_drivers {
+            let d = joint.driver_offset + k;
+            v.push((d, NB * joint.child));
+            if let Some(p) = joint.parent {
+                v.push((d, NB * p));
+            }
+        }
+    }
+    v
 }
 
 /// The physical system Aᵀ[λ; μ] = Q_e − M q̈ of a tree-structured model, solved body by
@@ -206,6 +227,8 @@ struct TreePlan {
     /// Per body, the already known columns that touch it: `known[known_ptr[b]..known_ptr[b+1]]`.
     known_ptr: Vec<usize>,
     known: Vec<usize>,
+    /// (driver row, first coordinate) of every body block a driver row touches.
+    drv_blocks: Vec<(usize, usize)>,
 }
 
 impl TreePlan {
@@ -305,11 +328,13 @@ impl TreePlan {
             }
             known_ptr.push(known.len());
         }
+        let drv_blocks = driver_blocks(model);
         Some(TreePlan {
             order,
             own,
             known_ptr,
             known,
+            drv_blocks,
         })
     }
 
@@ -320,6 +345,7 @@ impl TreePlan {
         n: usize,
         m: usize,
         jac: &[f64],
+        jvals: &[f64],
         drv: &[f64],
         rhs: &[f64],
         tol: f64,
@@ -327,9 +353,14 @@ impl TreePlan {
         piv: &mut [usize],
         x: &mut [f64],
     ) -> bool {
-        let scale = jac[..m * n]
+        // the largest entry of Aᵀ: C_q's nonzero blocks and the drivers' body blocks
+        let scale = jvals
             .iter()
-            .chain(&drv[..(n - m) * n])
+            .chain(
+                self.drv_blocks
+                    .iter()
+                    .flat_map(|&(d, o)| &drv[d * n + o..d * n + o + NB]),
+            )
             .fold(0.0f64, |a, v| a.max(v.abs()));
         let col = |k: usize, i: usize| {
             if k < m {
@@ -387,6 +418,8 @@ impl Workspace {
             c: vec![0.0; m],
             tree: TreePlan::new(model),
             blk: vec![0.0; NB * NB],
+            jvals: vec![0.0; 3 * model.pattern().n_entries()],
+            drv_blocks: driver_blocks(model),
         }
     }
 }
@@ -478,10 +511,16 @@ pub fn inverse_dynamics_frame(
     // Kinematic residuals.
     model.eval(q, &mut ws.c);
     let pos = max_abs(&ws.c);
-    model.jacobian(q, &mut ws.jac);
+    let pat = model.pattern();
+    model.jacobian_sparse(q, &mut ws.jvals);
+    for r in 0..m {
+        for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
+            let s = pat.blocks[e];
+            ws.jac[r * n + s..r * n + s + 3].copy_from_slice(&ws.jvals[3 * e..3 * e + 3]);
+        }
+    }
     model.qd_rhs(q, qd, &mut ws.c);
     let (mut vel, mut acc) = (0.0f64, 0.0f64);
-    let pat = model.pattern();
     for r in 0..m {
         let row = &ws.jac[r * n..(r + 1) * n];
         let (mut v, mut a) = (0.0, 0.0);
@@ -521,6 +560,7 @@ pub fn inverse_dynamics_frame(
                     n,
                     m,
                     &ws.jac,
+                    &ws.jvals,
                     &ws.drv,
                     &ws.rhs,
                     settings.singular_tolerance,
@@ -594,8 +634,11 @@ pub fn inverse_dynamics_frame(
         }
     }
     if settings.formulation == Formulation::Physical {
-        for d in 0..nd {
-            for (x, g) in res.iter_mut().zip(&ws.drv[d * n..(d + 1) * n]) {
+        for &(d, o) in &ws.drv_blocks {
+            for (x, g) in res[o..o + NB]
+                .iter_mut()
+                .zip(&ws.drv[d * n + o..d * n + o + NB])
+            {
                 *x -= g * mu[d];
             }
         }
