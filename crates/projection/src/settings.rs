@@ -64,10 +64,12 @@ pub enum MetricKind {
 }
 
 impl Default for MetricKind {
-    /// The unit-aware metric with ℓ = 0.1 m (provisional: an accuracy study will fix the
-    /// final default; the NumPy reference shows it far better than the identity).
+    /// The marker metric: measured best of the built-in metrics at every noise level, for
+    /// positions, rates, accelerations and joint loads (docs/ACCURACY.md, "Metric × noise").
     fn default() -> Self {
-        MetricKind::Unit { ell: DEFAULT_ELL }
+        MetricKind::Markers {
+            regularization: DEFAULT_MARKER_REGULARIZATION,
+        }
     }
 }
 
