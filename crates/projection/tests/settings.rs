@@ -7,7 +7,12 @@ fn defaults_and_validation() {
     let s = ProjectionSettings::default();
     assert_eq!(s.tolerance, 1e-10);
     assert_eq!(s.max_iterations, 20);
-    assert_eq!(s.metric, MetricKind::Unit { ell: 0.1 });
+    assert_eq!(
+        s.metric,
+        MetricKind::Markers {
+            regularization: DEFAULT_MARKER_REGULARIZATION
+        }
+    );
     assert!(s.validate().is_ok());
     for bad in [
         ProjectionSettings {
