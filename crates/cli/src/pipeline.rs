@@ -275,6 +275,9 @@ pub struct Outcome {
     pub smoothing: Vec<ChannelSmoothing>,
     /// Seconds per stage.
     pub timings: Vec<(String, f64)>,
+    /// Markers placed from this trial (name, local coordinates, frames used), when the
+    /// model file left them unplaced.
+    pub estimated_markers: Vec<(String, [f64; 3], usize)>,
 }
 
 fn coordinate_names(model: &Model) -> Vec<String> {
@@ -483,6 +486,18 @@ pub fn process_trial(
         });
     }
     lap("gaps", &mut timings);
+
+    // Markers the model file leaves unplaced: local coordinates from this trial (eq. 19b).
+    let placed_model;
+    let mut estimated_markers = Vec::new();
+    let model = if model.has_unplaced_markers() {
+        let (m, report) = model.with_estimated_markers(&markers);
+        placed_model = m;
+        estimated_markers = report;
+        &placed_model
+    } else {
+        model
+    };
 
     // 2. Measured coordinates (eq. 19).
     let map = MarkerMap::new(model);
@@ -714,6 +729,7 @@ pub fn process_trial(
         flagged_frames: flagged,
         smoothing,
         timings,
+        estimated_markers,
     })
 }
 

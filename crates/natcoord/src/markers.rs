@@ -32,6 +32,9 @@ impl MarkerMap {
         let nb = model.bodies.len();
         let mut per_body = vec![Vec::new(); nb];
         for (m, mk) in model.markers.iter().enumerate() {
+            if !mk.placed {
+                continue; // no local coordinates yet (Model::with_estimated_markers)
+            }
             for (b, c) in &mk.attachments {
                 per_body[*b].push((m, body::shape(c)));
             }

@@ -85,6 +85,9 @@ pub struct Marker {
     pub name: String,
     /// (body index, local coordinates c) for each body it belongs to.
     pub attachments: Vec<(usize, [f64; 3])>,
+    /// False for a marker whose local coordinates the model file does not give: they are
+    /// NaN until estimated from a trial ([`Model::with_estimated_markers`]).
+    pub placed: bool,
 }
 
 /// An external force name mapped to a body.
@@ -587,11 +590,15 @@ impl Model {
                 let c = match (mf.position, mf.local) {
                     (Some(pos), None) => bodies[b].local_of_reference_point(&pos),
                     (None, Some(c)) if mf.bodies.len() == 1 => Some(c),
+                    // Not placed: estimated from a trial (eq. 19b).
+                    (None, None) if mf.bodies.len() == 1 => Some([f64::NAN; 3]),
                     _ => {
                         return Err(invalid(
                             p,
                             needle,
-                            "give either `position` or (one body only) `local`".into(),
+                            "give either `position` or (one body only) `local`, or neither \
+                             for a one-body marker to be placed from the trial"
+                                .into(),
                         ))
                     }
                 };
@@ -600,9 +607,11 @@ impl Model {
                 })?;
                 attachments.push((b, c));
             }
+            let placed = mf.position.is_some() || mf.local.is_some();
             markers.push(Marker {
                 name: mf.name.clone(),
                 attachments,
+                placed,
             });
         }
         // Every body must be measurable when the model has markers: at least three markers
@@ -611,6 +620,7 @@ impl Model {
             for (b, body) in bodies.iter().enumerate() {
                 let pts: Vec<[f64; 3]> = markers
                     .iter()
+                    .filter(|m| m.placed)
                     .flat_map(|m| m.attachments.iter())
                     .filter(|(mb, _)| *mb == b)
                     .map(|(_, c)| body::point(&body.reference, c))
@@ -621,7 +631,7 @@ impl Model {
                         "markers".into(),
                         Some(format!("\"{}\"", body.name)),
                         format!(
-                            "body {} has {} marker(s){}; at least 3 not on one line are needed",
+                            "body {} has {} placed marker(s){}; at least 3 not on one line are needed",
                             body.name,
                             pts.len(),
                             if pts.len() >= 3 { " on one line" } else { "" }
@@ -871,6 +881,68 @@ impl Model {
             let k = mk.attachments.len() as f64;
             out[m] = [s[0] / k, s[1] / k, s[2] / k];
         }
+    }
+
+    /// True when some marker has no local coordinates yet.
+    pub fn has_unplaced_markers(&self) -> bool {
+        self.markers.iter().any(|m| !m.placed)
+    }
+
+    /// Places the markers the model file leaves unplaced from a trial (eq. 19b): the body
+    /// coordinates of each frame are fitted to the placed markers (eq. 19), and an unplaced
+    /// marker's local coordinates are the mean over frames of X(q_b)⁻¹(m − r_i). `markers` is
+    /// frames × model markers (m, NaN = missing). Returns the placed model and, per estimated
+    /// marker, its name, local coordinates and the number of frames used; a marker seen in no
+    /// usable frame stays unplaced (its positions NaN) and is listed with 0 frames.
+    pub fn with_estimated_markers(
+        &self,
+        markers: &[[f64; 3]],
+    ) -> (Model, Vec<(String, [f64; 3], usize)>) {
+        let nm = self.markers.len();
+        let n = self.n_coords();
+        let map = crate::markers::MarkerMap::new(self);
+        let frames = if nm == 0 { 0 } else { markers.len() / nm };
+        let mut q = vec![0.0; n];
+        let mut fits = vec![crate::markers::BodyFit::Missing; self.bodies.len()];
+        let mut sums = vec![([0.0f64; 3], 0usize); nm];
+        for k in 0..frames {
+            let row = &markers[k * nm..(k + 1) * nm];
+            map.measured_coordinates(self, row, &mut q, &mut fits);
+            for (m, mk) in self.markers.iter().enumerate() {
+                if mk.placed {
+                    continue;
+                }
+                let (b, _) = mk.attachments[0];
+                let qb = &q[NB * b..NB * b + NB];
+                let p = row[m];
+                if !p.iter().chain(qb).all(|x| x.is_finite()) {
+                    continue;
+                }
+                if let Some(c) = body::local_coords(qb, &p) {
+                    for d in 0..3 {
+                        sums[m].0[d] += c[d];
+                    }
+                    sums[m].1 += 1;
+                }
+            }
+        }
+        let mut out = self.clone();
+        let mut report = Vec::new();
+        for (m, mk) in out.markers.iter_mut().enumerate() {
+            if mk.placed {
+                continue;
+            }
+            let (s, k) = sums[m];
+            if k > 0 {
+                let c = [s[0] / k as f64, s[1] / k as f64, s[2] / k as f64];
+                mk.attachments[0].1 = c;
+                mk.placed = true;
+                report.push((mk.name.clone(), c, k));
+            } else {
+                report.push((mk.name.clone(), [f64::NAN; 3], 0));
+            }
+        }
+        (out, report)
     }
 
     /// A copy with other constraint constants (same order as `constraints`).

@@ -66,7 +66,7 @@ fn a_body_with_too_few_markers_is_rejected() {
     let markers = v["markers"].as_array_mut().expect("markers");
     markers.retain(|m| m["name"] != "B3_U" && m["name"] != "B3_V");
     let e = err(&v.to_string());
-    assert!(e.contains("body B3 has 2 marker(s)"), "{e}");
+    assert!(e.contains("body B3 has 2 placed marker(s)"), "{e}");
 }
 
 #[test]

@@ -134,3 +134,39 @@ fn estimated_parameters_from_truth_equal_the_spec() {
         );
     }
 }
+
+#[test]
+fn unplaced_markers_are_estimated_from_a_trial() {
+    // Leave B2_U and B3_V without coordinates: each body keeps three placed markers; the
+    // estimate from the true trial must give back the SPEC positions.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
+    )
+    .expect("model");
+    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    for m in v["markers"].as_array_mut().expect("markers") {
+        if m["name"] == "B2_U" || m["name"] == "B3_V" {
+            m.as_object_mut().expect("object").remove("position");
+        }
+    }
+    let partial = natcoord::Model::from_json_str(&v.to_string(), "partial").expect("partial");
+    assert!(partial.has_unplaced_markers());
+    let full = common::model();
+    let trc = read_trc_mm("markers_true.trc");
+    let markers: Vec<[f64; 3]> = trc
+        .iter()
+        .flatten()
+        .map(|p| [p[0] / 1e3, p[1] / 1e3, p[2] / 1e3])
+        .collect();
+    let (placed, report) = partial.with_estimated_markers(&markers);
+    assert!(!placed.has_unplaced_markers());
+    assert_eq!(report.len(), 2);
+    for (name, c, frames) in &report {
+        assert_eq!(*frames, 201);
+        let k = full.marker_index(name).expect("marker");
+        let truth = full.markers[k].attachments[0].1;
+        for d in 0..3 {
+            assert!((c[d] - truth[d]).abs() < 1e-6, "{name}: {c:?} vs {truth:?}");
+        }
+    }
+}

@@ -473,6 +473,11 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         "settings_origin": origin,
         "resolved": cli::report::resolved_json(&outcome),
         "parameters": outcome.parameters,
+        "estimated_markers": outcome
+            .estimated_markers
+            .iter()
+            .map(|(name, c, frames)| serde_json::json!({"marker": name, "local": c, "frames": frames}))
+            .collect::<Vec<_>>(),
         "gaps": {
             "max_gap_frames": outcome.settings.max_gap_frames,
             "frames_filled": gaps_filled,
