@@ -257,6 +257,7 @@ pub fn load_trial(
     model: &Model,
     markers: &Path,
     forces: Option<&Path>,
+    assign_nearest: Option<&[usize]>,
 ) -> anyhow::Result<LoadedTrial> {
     let mf = read_markers(markers)?;
     let trial = &mf.trial;
@@ -271,8 +272,30 @@ pub fn load_trial(
             unused.join(", ")
         ));
     }
+    let marker_time: Vec<f64> = (0..trial.n_frames).map(|k| trial.time(k)).collect();
     let (series, forces_source) = match (forces, &mf.platforms) {
         (Some(p), _) => (read_forces(model, p)?, p.display().to_string()),
+        (None, Some(t)) if assign_nearest.is_some() => {
+            let src = format!(
+                "{} (force platforms, assigned to the nearest body)",
+                markers.display()
+            );
+            let s = assign_platforms_nearest(
+                model,
+                t,
+                &positions,
+                &marker_time,
+                assign_nearest.unwrap_or(&[]),
+                &src,
+            )?;
+            for x in &s {
+                notes.push(format!(
+                    "platform load {} applied to body {}",
+                    x.name, model.bodies[x.body].name
+                ));
+            }
+            (s, src)
+        }
         (None, Some(t)) if !model.forces.is_empty() => (
             forces_from_table(
                 model,
@@ -292,11 +315,10 @@ pub fn load_trial(
             (Vec::new(), "none".to_string())
         }
     };
-    let time = (0..trial.n_frames).map(|k| trial.time(k)).collect();
     Ok(LoadedTrial {
         input: TrialInput {
             rate_hz: trial.rate_hz,
-            time,
+            time: marker_time,
             markers: positions,
             forces: series,
         },
@@ -472,4 +494,159 @@ pub fn markers_of(
         n_frames: frames,
         positions,
     }
+}
+
+/// Force platforms assigned automatically: every loaded sample of platform `fp<k>` goes to
+/// the candidate body whose markers' mean is nearest (horizontally, in the plane normal to
+/// gravity) to the centre of pressure in the marker frame nearest in time. One series per
+/// (platform, body) that ever receives load, named `fp<k>:<body>`, zero force elsewhere.
+/// `candidates` empty = every body. `markers` is frames × model markers (m, NaN = missing).
+pub fn assign_platforms_nearest(
+    model: &Model,
+    table: &formats::Table,
+    markers: &[[f64; 3]],
+    marker_time: &[f64],
+    candidates: &[usize],
+    source: &str,
+) -> anyhow::Result<Vec<ExternalForceSeries>> {
+    let time = table
+        .time()
+        .with_context(|| format!("{source}: no `time` column"))?
+        .to_vec();
+    let nm = model.markers.len();
+    let bodies: Vec<usize> = if candidates.is_empty() {
+        (0..model.bodies.len()).collect()
+    } else {
+        candidates.to_vec()
+    };
+    let g = model.gravity;
+    let gn = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt().max(1e-12);
+    let up = [-g[0] / gn, -g[1] / gn, -g[2] / gn];
+    let horizontal = |a: [f64; 3], b: [f64; 3]| {
+        let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+        let v = d[0] * up[0] + d[1] * up[1] + d[2] * up[2];
+        let h = [d[0] - v * up[0], d[1] - v * up[1], d[2] - v * up[2]];
+        (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+    };
+    let mut out = Vec::new();
+    for k in 1.. {
+        let name = format!("fp{k}");
+        let Some(vx) = table.column(&format!("{name}_vx")) else {
+            break;
+        };
+        let col = |s: &str| {
+            table
+                .column(&format!("{name}_{s}"))
+                .map(|c| c.to_vec())
+                .with_context(|| format!("{source}: no column {name}_{s}"))
+        };
+        let (vy, vz) = (col("vy")?, col("vz")?);
+        let (px, py, pz) = (col("px")?, col("py")?, col("pz")?);
+        let tq = ["torque_x", "torque_y", "torque_z"].map(|s| table.column(&format!("{name}_{s}")));
+        let mut per_body: Vec<Option<ExternalForceSeries>> = vec![None; model.bodies.len()];
+        for s in 0..time.len() {
+            let f = [vx[s], vy[s], vz[s]];
+            let p = [px[s], py[s], pz[s]];
+            let loaded = f.iter().any(|x| *x != 0.0) && p.iter().all(|x| x.is_finite());
+            if !loaded || marker_time.is_empty() {
+                continue;
+            }
+            let fr = marker_time
+                .partition_point(|&t| t < time[s])
+                .min(marker_time.len() - 1);
+            let row = &markers[fr * nm..(fr + 1) * nm];
+            let mut best: Option<(usize, f64)> = None;
+            for &b in &bodies {
+                let pts: Vec<[f64; 3]> = model
+                    .markers
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, m)| m.attachments.iter().any(|(mb, _)| *mb == b))
+                    .map(|(i, _)| row[i])
+                    .filter(|x| x.iter().all(|v| v.is_finite()))
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                let c = pts
+                    .iter()
+                    .fold([0.0; 3], |a, x| [a[0] + x[0], a[1] + x[1], a[2] + x[2]]);
+                let k = pts.len() as f64;
+                let d = horizontal([c[0] / k, c[1] / k, c[2] / k], p);
+                if best.is_none_or(|(_, bd)| d < bd) {
+                    best = Some((b, d));
+                }
+            }
+            let Some((b, _)) = best else { continue };
+            let ser = per_body[b].get_or_insert_with(|| ExternalForceSeries {
+                name: format!("{name}:{}", model.bodies[b].name),
+                body: b,
+                time: time.clone(),
+                force: vec![[0.0; 3]; time.len()],
+                point: (0..time.len()).map(|i| [px[i], py[i], pz[i]]).collect(),
+                torque: if tq.iter().all(|c| c.is_some()) {
+                    vec![[0.0; 3]; time.len()]
+                } else {
+                    Vec::new()
+                },
+            });
+            ser.force[s] = f;
+            if let (Some(x), Some(y), Some(z)) = (tq[0], tq[1], tq[2]) {
+                ser.torque[s] = [x[s], y[s], z[s]];
+            }
+        }
+        out.extend(per_body.into_iter().flatten());
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn platform_loads_go_to_the_body_nearest_the_centre_of_pressure() {
+        let model = crate::io::tests_model();
+        // two frames; B1's markers near x = 0.2, B4's near x = 0.4 (reference layout)
+        let q = model.reference_q();
+        let mut pos = vec![[0.0; 3]; model.markers.len()];
+        model.marker_positions(&q, &mut pos);
+        let markers: Vec<[f64; 3]> = pos.iter().chain(pos.iter()).copied().collect();
+        let t = vec![0.0, 0.01];
+        // COP under B1's markers (x ≈ 0.2) in sample 0, far under B4's (x ≈ 0.4, y ≈ 0) in 1
+        let cols = vec![
+            t.clone(),
+            vec![0.0, 1.0],
+            vec![0.0, 0.0],
+            vec![10.0, 20.0],
+            vec![0.19, 0.4],
+            vec![0.0, 0.0],
+            vec![-2.0, -2.0],
+        ];
+        let labels = [
+            "time", "fp1_vx", "fp1_vy", "fp1_vz", "fp1_px", "fp1_py", "fp1_pz",
+        ]
+        .map(String::from)
+        .to_vec();
+        let table = formats::Table::new(labels, cols).expect("table");
+        let b1 = model.body_index("B1").expect("B1");
+        let b4 = model.body_index("B4").expect("B4");
+        let s = assign_platforms_nearest(&model, &table, &markers, &t, &[b1, b4], "test")
+            .expect("assign");
+        assert_eq!(s.len(), 2);
+        let to_b1 = s.iter().find(|x| x.body == b1).expect("B1 series");
+        let to_b4 = s.iter().find(|x| x.body == b4).expect("B4 series");
+        assert_eq!(to_b1.force, vec![[0.0, 0.0, 10.0], [0.0, 0.0, 0.0]]);
+        assert_eq!(to_b4.force, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 20.0]]);
+        assert_eq!(to_b1.name, "fp1:B1");
+    }
+}
+
+#[cfg(test)]
+pub(crate) fn tests_model() -> Model {
+    Model::from_json_str(
+        include_str!("../../../examples/four_dof/model.json"),
+        "four_dof",
+    )
+    .expect("model")
 }

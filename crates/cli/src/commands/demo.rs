@@ -63,6 +63,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         parameters: None,
         sequence: None,
         method: None,
+        assign_platforms: None,
+        platform_bodies: Vec::new(),
         max_gap_frames: None,
         truth: Some(input.clone()),
         trim_s: 0.1,

@@ -64,6 +64,15 @@ pub struct Args {
     /// driven (Silva–Ambrósio through the driven crate's Newton analysis).
     #[arg(long, value_parser = parse_sequence)]
     pub sequence: Option<Sequence>,
+    /// C3D force platforms: `nearest` applies each loaded sample to the body whose markers
+    /// are nearest (horizontally) to the centre of pressure, instead of the model's `fp<k>`
+    /// force names.
+    #[arg(long = "assign-platforms", value_parser = ["nearest"])]
+    pub assign_platforms: Option<String>,
+    /// With --assign-platforms: the candidate bodies (comma separated, e.g. the feet);
+    /// default every body.
+    #[arg(long = "platform-bodies", value_delimiter = ',')]
+    pub platform_bodies: Vec<String>,
     /// Alias of --sequence: `--method driven` runs the Silva–Ambrósio method.
     #[arg(long, value_parser = parse_sequence, conflicts_with = "sequence")]
     pub method: Option<Sequence>,
@@ -308,8 +317,26 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let model = timed(&mut io_timings, "read_model", || {
         cli::io::read_model(&args.model)
     })?;
+    let assign: Option<Vec<usize>> = match args.assign_platforms {
+        Some(_) => Some(
+            args.platform_bodies
+                .iter()
+                .map(|b| {
+                    model.body_index(b.trim()).with_context(|| {
+                        format!("--platform-bodies: the model has no body `{}`", b.trim())
+                    })
+                })
+                .collect::<anyhow::Result<Vec<usize>>>()?,
+        ),
+        None => None,
+    };
     let loaded = timed(&mut io_timings, "read_trial", || {
-        cli::io::load_trial(&model, &args.markers, args.forces.as_deref())
+        cli::io::load_trial(
+            &model,
+            &args.markers,
+            args.forces.as_deref(),
+            assign.as_deref(),
+        )
     })?;
     let truth = match &args.truth {
         Some(dir) => Some(timed(&mut io_timings, "read_truth", || {
