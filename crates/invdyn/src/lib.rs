@@ -628,8 +628,9 @@ pub fn inverse_dynamics_frame(
     for r in 0..m {
         let lam = out.lambda[r];
         for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
-            for d in s..s + 3 {
-                res[d] -= ws.jac[r * n + d] * lam;
+            let row = &ws.jac[r * n + s..r * n + s + 3];
+            for (x, c) in res[s..s + 3].iter_mut().zip(row) {
+                *x -= c * lam;
             }
         }
     }

@@ -266,6 +266,10 @@ pub struct SparseSymbolic {
     m: usize,
 }
 
+/// A 3-block of C_q while the plan is built: (first column, constant part, (source block,
+/// coefficient) terms).
+type PlanTarget = (usize, [f64; 3], Vec<(usize, f64)>);
+
 /// Floating-point operations (a multiply-add counts 2) of the parts of one projection step
 /// of [`SparseSolver`], from its symbolic analysis.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -347,7 +351,7 @@ impl SparseSymbolic {
         for (i, &r) in perm.iter().enumerate() {
             let sp = &model.constraints[r].sp;
             // (target block start, const, terms) merged per target
-            let mut acc: Vec<(usize, [f64; 3], Vec<(usize, f64)>)> = Vec::new();
+            let mut acc: Vec<PlanTarget> = Vec::new();
             for (me, other) in [(&sp.a, &sp.b), (&sp.b, &sp.a)] {
                 for t in me.terms() {
                     let slot = match acc.iter().position(|x| x.0 == t.start) {
