@@ -565,14 +565,8 @@ pub fn process_trial(
             (k, baseline_info, reports)
         }
         Sequence::ProjectThenSmooth => {
-            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
-            let mut q = measured.clone();
-            let ik_settings = ProjectionSettings {
-                metric: settings.ik_metric.clone(),
-                ..settings.projection.clone()
-            };
-            ik_reports =
-                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            let q;
+            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
             let (mut k, info) = smooth_all(&q, n, dt, input.rate_hz, &settings.smoother, &names)?;
             lap("smoothing_consistent", &mut timings);
@@ -586,14 +580,8 @@ pub fn process_trial(
             (k, info, reports)
         }
         Sequence::Driven => {
-            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
-            let mut q = measured.clone();
-            let ik_settings = ProjectionSettings {
-                metric: settings.ik_metric.clone(),
-                ..settings.projection.clone()
-            };
-            ik_reports =
-                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            let q;
+            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
             let Smoother::Spline(spline) = &settings.smoother else {
                 return Err(PipelineError::Settings(
@@ -626,14 +614,8 @@ pub fn process_trial(
             (k, info, reports)
         }
         Sequence::JointAngles => {
-            let ik_metric = Metric::new(&model_used, &settings.ik_metric)?;
-            let mut q = measured.clone();
-            let ik_settings = ProjectionSettings {
-                metric: settings.ik_metric.clone(),
-                ..settings.projection.clone()
-            };
-            ik_reports =
-                projection::project_positions(&model_used, &ik_metric, &ik_settings, &mut q);
+            let q;
+            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
             let chain = synth::ChainKinematics::new(model)
                 .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;
@@ -731,6 +713,24 @@ pub fn process_trial(
         timings,
         estimated_markers,
     })
+}
+
+/// Inverse kinematics in natural coordinates: every frame of the measured coordinates
+/// projected onto the constraint manifold in `settings.ik_metric` (eq. 20), with the
+/// position projection's tolerances. Returns the consistent frames and their reports.
+fn inverse_kinematics(
+    model: &Model,
+    settings: &ProcessSettings,
+    measured: &[f64],
+) -> Result<(Vec<f64>, Vec<FrameReport>), PipelineError> {
+    let metric = Metric::new(model, &settings.ik_metric)?;
+    let ik_settings = ProjectionSettings {
+        metric: settings.ik_metric.clone(),
+        ..settings.projection.clone()
+    };
+    let mut q = measured.to_vec();
+    let reports = projection::project_positions(model, &metric, &ik_settings, &mut q);
+    Ok((q, reports))
 }
 
 /// Joint angles (frames × joints) of consistent coordinates: body rotations
