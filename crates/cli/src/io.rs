@@ -328,20 +328,22 @@ pub fn load_trial(
     })
 }
 
-/// Shortest exact representation; empty for NaN (a gap).
-fn fmt(v: f64) -> String {
+/// Appends the shortest exact representation of `v` (empty for NaN: a gap) without an
+/// allocation per value.
+fn push_value(s: &mut String, v: f64) {
     if v.is_finite() {
         if v == 0.0 {
-            "0".into()
+            s.push('0');
         } else {
-            format!("{v}")
+            // ryu: the shortest representation that reads back to the same f64
+            let mut b = ryu::Buffer::new();
+            s.push_str(b.format_finite(v));
         }
     } else if v.is_nan() {
-        String::new()
     } else if v > 0.0 {
-        "inf".into()
+        s.push_str("inf");
     } else {
-        "-inf".into()
+        s.push_str("-inf");
     }
 }
 
@@ -364,7 +366,7 @@ pub fn write_csv(
                 s.push(',');
             }
             first = false;
-            s.push_str(&fmt(*v));
+            push_value(&mut s, *v);
         }
         s.push('\n');
     }

@@ -220,6 +220,20 @@ fn kalman<const D: usize>(
     // predicted covariance, the gain and the innovation variance stay constant: the
     // covariance arithmetic is skipped until a missing sample breaks the steady state.
     let mut steady: Option<(M<D>, [f64; D], f64, M<D>)> = None; // (pp, gain, S, pf)
+    let (mut steady_e2, mut steady_steps) = (0.0f64, 0usize);
+    // Adds the steady-state run's Σ e²/S and Σ ln S, with S the constant of that run.
+    let flush = |st: &Option<(M<D>, [f64; D], f64, M<D>)>,
+                 e2: &mut f64,
+                 k: &mut usize,
+                 sum_e2: &mut f64,
+                 sum_logs: &mut f64| {
+        if let Some((_, _, sv, _)) = st {
+            *sum_e2 += *e2 / sv;
+            *sum_logs += *k as f64 * sv.ln();
+        }
+        *e2 = 0.0;
+        *k = 0;
+    };
     let mut last_pp: Option<M<D>> = None;
     for (k, &yk) in y.iter().enumerate() {
         if k > 0 {
@@ -230,32 +244,32 @@ fn kalman<const D: usize>(
                 }
             }
             x = xp;
-            match &steady {
-                Some((pp, ..)) => p = *pp,
-                None => {
-                    let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
-                    for i in 0..D {
-                        for j in 0..D {
-                            pp[i][j] += q[i][j];
-                        }
+            if steady.is_none() {
+                let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
+                for i in 0..D {
+                    for j in 0..D {
+                        pp[i][j] += q[i][j];
                     }
-                    p = pp;
                 }
+                p = pp;
             }
         }
         if let Some(s) = store.as_deref_mut() {
             s.xp[k] = x;
-            s.pp[k] = p;
+            s.pp[k] = match &steady {
+                Some((pp, ..)) => *pp,
+                None => p,
+            };
         }
         if yk.is_finite() {
             let e = yk - x[0];
             let sv;
-            if let Some((_, g, s_st, pf)) = &steady {
+            if let Some((_, g, s_st, _)) = &steady {
+                // steady state: the covariance `p` is not maintained (see the NaN branch)
                 sv = *s_st;
                 for i in 0..D {
                     x[i] += g[i] * e;
                 }
-                p = *pf;
             } else {
                 let pp_now = p;
                 sv = p[0][0] + 1.0;
@@ -292,11 +306,24 @@ fn kalman<const D: usize>(
             }
             seen += 1;
             if seen > D {
-                sum_e2 += e * e / sv;
-                sum_logs += sv.ln();
+                if steady.is_some() {
+                    // constant S: its logarithm is added once per step at the end
+                    steady_e2 += e * e;
+                    steady_steps += 1;
+                } else {
+                    sum_e2 += e * e / sv;
+                    sum_logs += sv.ln();
+                }
                 used += 1;
             }
         } else {
+            flush(
+                &steady,
+                &mut steady_e2,
+                &mut steady_steps,
+                &mut sum_e2,
+                &mut sum_logs,
+            );
             steady = None;
             last_pp = None;
         }
@@ -305,6 +332,13 @@ fn kalman<const D: usize>(
             s.pf[k] = p;
         }
     }
+    flush(
+        &steady,
+        &mut steady_e2,
+        &mut steady_steps,
+        &mut sum_e2,
+        &mut sum_logs,
+    );
     if used < 2 {
         return None;
     }
@@ -348,7 +382,7 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
 
 fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     // coarse grid, then golden section around the best grid point
-    let steps = 16;
+    let steps = 8;
     let mut best = (lo, f64::INFINITY);
     for i in 0..=steps {
         let ll = lo + (hi - lo) * i as f64 / steps as f64;
@@ -363,7 +397,7 @@ fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     let mut c = b - g * (b - a);
     let mut d = a + g * (b - a);
     let (mut fc, mut fd) = (objective(c), objective(d));
-    for _ in 0..16 {
+    for _ in 0..14 {
         if fc < fd {
             b = d;
             d = c;
