@@ -37,7 +37,8 @@ proptest! {
                 let mut qm = q.clone();
                 qp[i] += h;
                 qm[i] -= h;
-                let fd = (f(&qp) - f(&qm)) / (2.0 * h);
+                // raw angles live in (−π, π]: difference them modulo 2π
+                let fd = driven::wrap_angle(f(&qp) - f(&qm)) / (2.0 * h);
                 prop_assert!((fd - g[i]).abs() < 1e-6 * (1.0 + g[i].abs()), "∂θ/∂q[{i}]: {} vs {fd}", g[i]);
             }
             // Along the path q(t) = q + t v + t²/2 a: θ̇ = θ_q v, θ̈ = θ_q a + vᵀ∇²θ v.
@@ -48,8 +49,8 @@ proptest! {
             let (_, quad) = d.rates(&q, &v, None);
             let s = 1e-4;
             let (fp, f0, fm) = (f(&path(s)), f(&q), f(&path(-s)));
-            let fd1 = (fp - fm) / (2.0 * s);
-            let fd2 = (fp - 2.0 * f0 + fm) / (s * s);
+            let fd1 = driven::wrap_angle(fp - fm) / (2.0 * s);
+            let fd2 = (driven::wrap_angle(fp - f0) - driven::wrap_angle(f0 - fm)) / (s * s);
             let grad_a: f64 = g.iter().zip(&a).map(|(x, y)| x * y).sum();
             let grad_v: f64 = g.iter().zip(&v).map(|(x, y)| x * y).sum();
             prop_assert!((rate - grad_v).abs() < 1e-12 * (1.0 + rate.abs()));
