@@ -389,6 +389,7 @@ pub fn write_plots(
         let title = match joint.kind {
             JointKind::Revolute => format!("{} τ (about the axis)", joint.name),
             JointKind::Spherical => format!("{} τ (global x component)", joint.name),
+            JointKind::Free => format!("{} residual moment (global x)", joint.name),
         };
         panels.push(Panel {
             title,

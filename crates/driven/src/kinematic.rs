@@ -139,10 +139,14 @@ impl DrivenSystem {
         settings.validate()?;
         let mut drivers = Vec::with_capacity(model.joints.len());
         for (j, joint) in model.joints.iter().enumerate() {
-            if joint.kind == JointKind::Spherical {
+            if joint.kind != JointKind::Revolute {
                 return Err(DrivenError::UnsupportedJoint {
                     joint: joint.name.clone(),
-                    kind: "spherical",
+                    kind: if joint.kind == JointKind::Free {
+                        "free"
+                    } else {
+                        "spherical"
+                    },
                 });
             }
             drivers.push(AngleDriver::new(model, j).ok_or_else(|| {

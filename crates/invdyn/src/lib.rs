@@ -658,8 +658,17 @@ pub fn inverse_dynamics_frame(
     // Joint loads (eq. 25–27).
     for (j, joint) in model.joints.iter().enumerate() {
         let jl = &mut out.joints[j];
-        for d in 0..3 {
-            jl.force[d] = out.lambda[joint.point_rows[d]];
+        if joint.kind == JointKind::Free {
+            // residual force and moment (eq. 26 for the six drivers of a floating base)
+            for d in 0..3 {
+                jl.force[d] = -mu[joint.driver_offset + d];
+                jl.torque[d] = -mu[joint.driver_offset + 3 + d];
+            }
+            jl.moment = [0.0; 3];
+            continue;
+        }
+        for (d, &r) in joint.point_rows.iter().enumerate() {
+            jl.force[d] = out.lambda[r];
         }
         let c = joint.child;
         let qc = &q[NB * c..NB * c + NB];
@@ -679,6 +688,7 @@ pub fn inverse_dynamics_frame(
                     jl.torque[d] = -mu[joint.driver_offset + d];
                 }
             }
+            JointKind::Free => {} // handled above
         }
     }
     out.status = DynStatus::Solved;
@@ -756,7 +766,7 @@ pub fn loads_header(model: &Model) -> Vec<String> {
         }
         match j.kind {
             JointKind::Revolute => h.push(format!("{}_tau", j.name)),
-            JointKind::Spherical => {
+            JointKind::Spherical | JointKind::Free => {
                 for s in ["tau_x", "tau_y", "tau_z"] {
                     h.push(format!("{}_{s}", j.name));
                 }
@@ -778,7 +788,7 @@ pub fn loads_row(model: &Model, fd: &FrameDynamics) -> Vec<f64> {
         r.extend_from_slice(&jl.force);
         match j.kind {
             JointKind::Revolute => r.push(jl.torque[0]),
-            JointKind::Spherical => r.extend_from_slice(&jl.torque),
+            JointKind::Spherical | JointKind::Free => r.extend_from_slice(&jl.torque),
         }
     }
     for jl in &fd.joints {

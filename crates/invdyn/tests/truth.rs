@@ -140,3 +140,48 @@ fn null_space_multipliers_are_not_the_physical_reactions() {
     );
     assert!(worst > 1.0 && worst < 50.0, "{worst}");
 }
+
+#[test]
+fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
+    // Replace the revolute J1 (ground → B1) by a free joint at the same point: on the exact
+    // kinematics, its residual force must be J1's reaction force, its residual moment J1's
+    // reaction moment plus the driving torque about the axis; J2–J4 are unchanged.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
+    )
+    .expect("model");
+    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let j1 = &mut v["joints"][0];
+    j1["type"] = "free".into();
+    j1.as_object_mut().expect("object").remove("axis");
+    let free = natcoord::Model::from_json_str(&v.to_string(), "free").expect("free model");
+    assert_eq!(
+        (free.n_constraints(), free.n_drivers()),
+        (39, 9),
+        "5 fewer constraints, 5 more drivers"
+    );
+    let frames = common::truth_natural();
+    let (q, qd, qdd) = flat(&frames);
+    let loads = tip_loads(free.body_index("B4").expect("B4"));
+    let s = InvDynSettings::default();
+    let a = invdyn::inverse_dynamics(&free, &s, &q, &qd, &qdd, &loads).expect("free");
+    let (model, b) = solve(&s);
+    let mut worst = 0.0f64;
+    for (k, (fa, fb)) in a.frames.iter().zip(&b.frames).enumerate() {
+        assert_eq!(fa.status, invdyn::DynStatus::Solved);
+        let w = model.joint_axis(0, &frames[k].1).expect("axis");
+        let (ja, jb) = (&fa.joints[0], &fb.joints[0]);
+        for d in 0..3 {
+            worst = worst.max((ja.force[d] - jb.force[d]).abs());
+            let m = jb.moment[d] + jb.torque[0] * w[d];
+            worst = worst.max((ja.torque[d] - m).abs());
+        }
+        for (x, y) in fa.joints[1..].iter().zip(&fb.joints[1..]) {
+            for d in 0..3 {
+                worst = worst.max((x.force[d] - y.force[d]).abs());
+            }
+            worst = worst.max((x.torque[0] - y.torque[0]).abs());
+        }
+    }
+    assert!(worst < 1e-8, "free vs revolute base differ by {worst:e}");
+}

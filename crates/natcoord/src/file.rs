@@ -62,6 +62,10 @@ pub enum JointKind {
     Revolute,
     /// Three rotational degrees of freedom about `point`.
     Spherical,
+    /// Six degrees of freedom to ground (a floating base such as the pelvis): no constraint;
+    /// its six drivers give the residual force (at `point`) and moment that the inverse
+    /// dynamics needs to balance the motion (OpenSim's pelvis residuals).
+    Free,
 }
 
 /// A vector of a body, or a fixed global direction, naming a joint axis.

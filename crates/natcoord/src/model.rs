@@ -68,8 +68,8 @@ pub struct Joint {
     pub point_child: Vec3Expr,
     /// Revolute: the axis vector (on parent, child or ground).
     pub axis: Option<Vec3Expr>,
-    /// Constraint rows of the point coincidence (x, y, z).
-    pub point_rows: [usize; 3],
+    /// Constraint rows of the point coincidence (x, y, z); empty for a free joint.
+    pub point_rows: Vec<usize>,
     /// Constraint rows of the axis equations (revolute only).
     pub axis_rows: Vec<usize>,
     /// Number of driver rows (rotational degrees of freedom): 1 revolute, 3 spherical.
@@ -375,11 +375,19 @@ impl Model {
             let pp = point_on(parent)?;
             let pc = point_on(Some(child))?;
             let diff = pp.add_scaled(&pc, -1.0);
-            let mut point_rows = [0; 3];
-            for (d, pr) in point_rows.iter_mut().enumerate() {
+            if jf.kind == JointKind::Free && parent.is_some() {
+                return Err(invalid(
+                    format!("{p}.parent"),
+                    needle,
+                    "a free joint connects a body to `ground`".into(),
+                ));
+            }
+            let n_point = if jf.kind == JointKind::Free { 0 } else { 3 };
+            let mut point_rows = Vec::with_capacity(n_point);
+            for d in 0..n_point {
                 let mut e = [0.0; 3];
                 e[d] = 1.0;
-                *pr = constraints.len();
+                point_rows.push(constraints.len());
                 constraints.push(Constraint {
                     sp: ScalarProduct {
                         a: Vec3Expr::constant(e),
@@ -394,6 +402,16 @@ impl Model {
             let mut axis = None;
             let mut axis_rows = Vec::new();
             let n_dr = match jf.kind {
+                JointKind::Free => {
+                    if jf.axis.is_some() {
+                        return Err(invalid(
+                            format!("{p}.axis"),
+                            needle,
+                            "a free joint has no axis".into(),
+                        ));
+                    }
+                    6
+                }
                 JointKind::Spherical => {
                     if jf.axis.is_some() {
                         return Err(invalid(
@@ -840,6 +858,8 @@ impl Model {
         out[..self.n_drivers * n].fill(0.0);
         let mut ok = true;
         for (j, joint) in self.joints.iter().enumerate() {
+            let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            let mut first_couple = 0;
             let dirs: Vec<[f64; 3]> = match joint.kind {
                 JointKind::Revolute => match self.joint_axis(j, q) {
                     Some(w) => vec![w],
@@ -848,9 +868,25 @@ impl Model {
                         continue;
                     }
                 },
-                JointKind::Spherical => vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                JointKind::Spherical => axes.to_vec(),
+                JointKind::Free => {
+                    // rows 0–2: a unit force along x, y, z on the child at the joint point
+                    // (generalised force Σ α_k e_d at the point's blocks, eq. 14)
+                    for (d, e) in axes.iter().enumerate() {
+                        let row = &mut out
+                            [(joint.driver_offset + d) * n..(joint.driver_offset + d + 1) * n];
+                        for t in joint.point_child.terms() {
+                            for (i, ei) in e.iter().enumerate() {
+                                row[t.start + i] += t.coef * ei;
+                            }
+                        }
+                    }
+                    first_couple = 3;
+                    axes.to_vec()
+                }
             };
-            for (k, w) in dirs.iter().enumerate() {
+            for (kk, w) in dirs.iter().enumerate() {
+                let k = kk + first_couple;
                 let row =
                     &mut out[(joint.driver_offset + k) * n..(joint.driver_offset + k + 1) * n];
                 let mut g = [0.0; 12];

@@ -98,6 +98,11 @@ pub fn torques_from_table(model: &Model, t: &formats::Table) -> anyhow::Result<T
                 .iter()
                 .map(|c| format!("{}_tau_{c}", j.name))
                 .collect(),
+            // residual force then moment, as `invdyn::loads_header` writes them
+            JointKind::Free => ["Fx", "Fy", "Fz", "tau_x", "tau_y", "tau_z"]
+                .iter()
+                .map(|c| format!("{}_{c}", j.name))
+                .collect(),
         };
         for nm in names {
             cols.push(
