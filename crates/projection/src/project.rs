@@ -176,6 +176,11 @@ where
     solver.correct(ws, qd);
     solver.jacobian_mul(ws, qd);
     let after = max_abs(&ws.rhs);
+    linear_report(before, after)
+}
+
+/// The report of a one-step (linear) rate projection.
+fn linear_report(before: f64, after: f64) -> FrameReport {
     FrameReport {
         status: if after.is_finite() {
             FrameStatus::Converged
@@ -185,6 +190,13 @@ where
         iterations: 1,
         max_violation_before: before,
         max_violation_after: after,
+    }
+}
+
+/// Subtracts Q_d (in `ws.tmp_m`) from the residual C_q q̈ in `ws.rhs`.
+fn subtract_qd(ws: &mut Workspace) {
+    for (r, qd_r) in ws.rhs.iter_mut().zip(&ws.tmp_m) {
+        *r -= qd_r;
     }
 }
 
@@ -203,26 +215,13 @@ where
 {
     c.qd_rhs(q, qd, &mut ws.tmp_m);
     solver.jacobian_mul(ws, qdd);
-    for (r, qd_r) in ws.rhs.iter_mut().zip(&ws.tmp_m) {
-        *r -= qd_r;
-    }
+    subtract_qd(ws);
     let before = max_abs(&ws.rhs);
     solver.correct(ws, qdd);
     solver.jacobian_mul(ws, qdd);
-    for (r, qd_r) in ws.rhs.iter_mut().zip(&ws.tmp_m) {
-        *r -= qd_r;
-    }
+    subtract_qd(ws);
     let after = max_abs(&ws.rhs);
-    FrameReport {
-        status: if after.is_finite() {
-            FrameStatus::Converged
-        } else {
-            FrameStatus::NonFinite
-        },
-        iterations: 1,
-        max_violation_before: before,
-        max_violation_after: after,
-    }
+    linear_report(before, after)
 }
 
 /// Factors at q for a rate projection; a report when that is impossible.
