@@ -7,11 +7,8 @@ use cli::accuracy::{compare, Truth};
 use cli::pipeline::{process_trial, ProcessSettings, Sequence, TrialInput};
 use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-}
+mod common;
+use common::shared;
 
 fn public_input(model: &natcoord::Model) -> TrialInput {
     let dir = shared().join("bench/four_dof");

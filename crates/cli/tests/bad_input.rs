@@ -6,17 +6,8 @@ use predicates::prelude::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn model() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json")
-}
+mod common;
+use common::{bench, model_path};
 
 /// `kinecon process` with the given files (None = the shared defaults).
 fn process(
@@ -56,17 +47,17 @@ fn missing_files_are_named() {
     let dir = tempfile::tempdir().expect("tempdir");
     let out = dir.path().join("out");
     let nope = dir.path().join("no_such_markers.trc");
-    fails_cleanly(process(&model(), &nope, None, &out, &[]))
+    fails_cleanly(process(&model_path(), &nope, None, &out, &[]))
         .stderr(predicate::str::contains("no_such_markers.trc"));
     let nope = dir.path().join("no_such_model.json");
     fails_cleanly(process(&nope, &noisy(), None, &out, &[]))
         .stderr(predicate::str::contains("no_such_model.json"));
     let nope = dir.path().join("no_such_forces.mot");
-    fails_cleanly(process(&model(), &noisy(), Some(&nope), &out, &[]))
+    fails_cleanly(process(&model_path(), &noisy(), Some(&nope), &out, &[]))
         .stderr(predicate::str::contains("no_such_forces.mot"));
     let nope = dir.path().join("no_such_settings.json");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         None,
         &out,
@@ -75,7 +66,7 @@ fn missing_files_are_named() {
     .stderr(predicate::str::contains("no_such_settings.json"));
     let nope = dir.path().join("no_truth_here");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         None,
         &out,
@@ -84,7 +75,7 @@ fn missing_files_are_named() {
     .stderr(predicate::str::contains("no_truth_here"));
     let wrong = dir.path().join("markers.xyz");
     std::fs::write(&wrong, "x").expect("write");
-    fails_cleanly(process(&model(), &wrong, None, &out, &[]))
+    fails_cleanly(process(&model_path(), &wrong, None, &out, &[]))
         .stderr(predicate::str::contains("markers.xyz"));
 }
 
@@ -103,10 +94,16 @@ fn malformed_trc_field_names_file_and_line() {
     lines[idx] = fields.join("\t");
     let bad = dir.path().join("bad_field.trc");
     std::fs::write(&bad, lines.join("\n") + "\n").expect("write");
-    fails_cleanly(process(&model(), &bad, None, &dir.path().join("out"), &[]))
-        .stderr(predicate::str::contains("bad_field.trc"))
-        .stderr(predicate::str::contains(format!("line {}", idx + 1)))
-        .stderr(predicate::str::contains("12.3abc"));
+    fails_cleanly(process(
+        &model_path(),
+        &bad,
+        None,
+        &dir.path().join("out"),
+        &[],
+    ))
+    .stderr(predicate::str::contains("bad_field.trc"))
+    .stderr(predicate::str::contains(format!("line {}", idx + 1)))
+    .stderr(predicate::str::contains("12.3abc"));
 }
 
 #[test]
@@ -121,7 +118,7 @@ fn malformed_mot_field_names_file_and_line() {
     let bad = dir.path().join("bad_forces.mot");
     std::fs::write(&bad, lines.join("\n") + "\n").expect("write");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         Some(&bad),
         &dir.path().join("out"),
@@ -139,7 +136,7 @@ fn forces_without_the_model_force_columns_are_refused() {
     let bad = dir.path().join("other_forces.mot");
     std::fs::write(&bad, renamed).expect("write");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         Some(&bad),
         &dir.path().join("out"),
@@ -167,15 +164,21 @@ fn missing_markers_are_listed() {
     };
     let p = dir.path().join("eleven.trc");
     formats::trc::write(&p, &cut).expect("write");
-    fails_cleanly(process(&model(), &p, None, &dir.path().join("out"), &[]))
-        .stderr(predicate::str::contains("eleven.trc"))
-        .stderr(predicate::str::contains("TIP, B4_V"));
+    fails_cleanly(process(
+        &model_path(),
+        &p,
+        None,
+        &dir.path().join("out"),
+        &[],
+    ))
+    .stderr(predicate::str::contains("eleven.trc"))
+    .stderr(predicate::str::contains("TIP, B4_V"));
 }
 
 #[test]
 fn invalid_model_json_names_file_and_line() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let text = std::fs::read_to_string(model()).expect("model");
+    let text = std::fs::read_to_string(model_path()).expect("model");
     // A syntax error on line 5.
     let mut lines: Vec<String> = text.lines().map(String::from).collect();
     lines[4] = "    { \"name\": \"B1\" ,, ".into();
@@ -202,7 +205,7 @@ fn invalid_settings_name_file_and_line() {
     let s = dir.path().join("settings.json");
     std::fs::write(&s, "{\n  \"sequence\": \"sideways\"\n}\n").expect("write");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         None,
         &dir.path().join("out"),
@@ -212,7 +215,7 @@ fn invalid_settings_name_file_and_line() {
     .stderr(predicate::str::contains("line 2"));
     std::fs::write(&s, "{\"sequense\": \"project_then_smooth\"}").expect("write");
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         None,
         &dir.path().join("out"),
@@ -221,7 +224,7 @@ fn invalid_settings_name_file_and_line() {
     .stderr(predicate::str::contains("unknown setting(s) sequense"));
     // Out-of-range values.
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &noisy(),
         None,
         &dir.path().join("out"),
@@ -247,7 +250,7 @@ fn too_few_frames_says_how_many_are_needed() {
     // Butterworth order 4 with SciPy's padding needs 3·(4+1)+1 = 16 frames.
     let p = short(12);
     fails_cleanly(process(
-        &model(),
+        &model_path(),
         &p,
         None,
         &dir.path().join("out"),
@@ -257,9 +260,15 @@ fn too_few_frames_says_how_many_are_needed() {
     .stderr(predicate::str::contains("12 frames; 16 are needed"));
     // The default smoother needs fewer, but not 3.
     let p = short(3);
-    fails_cleanly(process(&model(), &p, None, &dir.path().join("out"), &[]))
-        .stderr(predicate::str::contains("3 frames;"))
-        .stderr(predicate::str::contains("are needed"));
+    fails_cleanly(process(
+        &model_path(),
+        &p,
+        None,
+        &dir.path().join("out"),
+        &[],
+    ))
+    .stderr(predicate::str::contains("3 frames;"))
+    .stderr(predicate::str::contains("are needed"));
 }
 
 fn report(out: &Path) -> Value {
@@ -309,7 +318,7 @@ fn gaps_are_filled_or_flagged_and_the_rest_is_processed() {
     for (name, input) in [("empty", &p), ("nan", &p2)] {
         let out = dir.path().join(name);
         process(
-            &model(),
+            &model_path(),
             input,
             Some(&bench("external_forces.mot")),
             &out,
@@ -365,7 +374,7 @@ fn gaps_are_filled_or_flagged_and_the_rest_is_processed() {
 
     // A longer maximum fills the long gap too.
     let out = dir.path().join("long");
-    process(&model(), &p, None, &out, &["--max-gap-frames", "40"])
+    process(&model_path(), &p, None, &out, &["--max-gap-frames", "40"])
         .success()
         .stdout(predicate::str::contains("0 frame(s) flagged"));
     assert_eq!(report(&out)["gaps"]["max_gap_frames"], 40);
@@ -382,7 +391,7 @@ fn inputs_are_never_modified_or_overwritten() {
     let out = dir.path().join("run");
     std::fs::create_dir_all(&out).expect("mkdir");
     let m = out.join("model.json");
-    std::fs::copy(model(), &m).expect("copy");
+    std::fs::copy(model_path(), &m).expect("copy");
     let trc = out.join("markers.trc");
     std::fs::copy(noisy(), &trc).expect("copy");
     let mot = out.join("forces.mot");
@@ -397,7 +406,7 @@ fn inputs_are_never_modified_or_overwritten() {
     let out2 = dir.path().join("run2");
     std::fs::create_dir_all(&out2).expect("mkdir");
     let m2 = out2.join("report.json");
-    std::fs::copy(model(), &m2).expect("copy");
+    std::fs::copy(model_path(), &m2).expect("copy");
     let before = digest(&m2);
     fails_cleanly(process(&m2, &trc, None, &out2, &[]))
         .stderr(predicate::str::contains("refusing to overwrite an input"));

@@ -1,16 +1,11 @@
 //! `kinecon convert` and `kinecon inspect` on the real trials; outputs read back and checked
 //! against the ezc3d reference values and the files' documented content.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    match std::env::var_os("KINECON_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
-}
+mod common;
+use common::{kinecon, shared};
 
 fn real(rel: &str) -> PathBuf {
     shared().join("data/real").join(rel)
@@ -18,10 +13,6 @@ fn real(rel: &str) -> PathBuf {
 
 fn reference() -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(real("reference_values.json")).unwrap()).unwrap()
-}
-
-fn kinecon() -> Command {
-    Command::cargo_bin("kinecon").unwrap()
 }
 
 /// Checks the forces MOT against ezc3d's force and COP at each platform's peak sample.

@@ -1,17 +1,12 @@
 //! `kinecon filter` end to end, checked against SciPy's filtfilt vectors
 //! (`shared/reference/filter/filtfilt_vectors.json`).
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn shared_dir() -> PathBuf {
-    match std::env::var_os("KINECON_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
-}
+mod common;
+use common::{kinecon, shared as shared_dir};
 
 fn case(name: &str) -> Value {
     let path = shared_dir().join("reference/filter/filtfilt_vectors.json");
@@ -78,10 +73,6 @@ fn assert_close(got: &[f64], want: &[f64], what: &str) {
             "{what}[{i}]: {g} vs SciPy {w}"
         );
     }
-}
-
-fn kinecon() -> Command {
-    Command::cargo_bin("kinecon").expect("binary")
 }
 
 #[test]

@@ -3,39 +3,9 @@
 
 use assert_cmd::Command;
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
 
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn model() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json")
-}
-
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(path).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|f| f.parse::<f64>().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
+mod common;
+use common::{bench, model_path, read_csv};
 
 #[test]
 fn invdyn_on_truth_kinematics_matches_truth_loads() {
@@ -43,7 +13,7 @@ fn invdyn_on_truth_kinematics_matches_truth_loads() {
     Command::cargo_bin("kinecon")
         .expect("binary")
         .args(["invdyn", "--model"])
-        .arg(model())
+        .arg(model_path())
         .arg("--kinematics")
         .arg(bench("truth_natural.csv"))
         .arg("--forces")
@@ -104,7 +74,7 @@ fn invdyn_null_space_torques_match() {
     Command::cargo_bin("kinecon")
         .expect("binary")
         .args(["invdyn", "--formulation", "null_space", "--model"])
-        .arg(model())
+        .arg(model_path())
         .arg("--kinematics")
         .arg(bench("truth_natural.csv"))
         .arg("--forces")
@@ -135,7 +105,7 @@ fn invdyn_missing_columns_are_named() {
     Command::cargo_bin("kinecon")
         .expect("binary")
         .args(["invdyn", "--model"])
-        .arg(model())
+        .arg(model_path())
         .arg("--kinematics")
         .arg(&k)
         .arg("--out")

@@ -9,26 +9,17 @@
 use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn model() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json")
-}
+mod common;
+use common::{bench, model_path, read_csv};
 
 fn process(out: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
     Command::cargo_bin("kinecon")
         .expect("binary")
         .arg("process")
         .arg("--model")
-        .arg(model())
+        .arg(model_path())
         .arg("--markers")
         .arg(bench("markers_noisy_3mm.trc"))
         .arg("--forces")
@@ -42,26 +33,6 @@ fn process(out: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
 fn report(out: &Path) -> Value {
     let text = std::fs::read_to_string(out.join("report.json")).expect("report.json");
     serde_json::from_str(&text).expect("json")
-}
-
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(path).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|f| f.parse::<f64>().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
-    (header, rows)
 }
 
 fn f(v: &Value, path: &[&str]) -> f64 {
@@ -317,7 +288,7 @@ fn marker_units_are_read_from_the_header() {
         .expect("binary")
         .arg("process")
         .arg("--model")
-        .arg(model())
+        .arg(model_path())
         .arg("--markers")
         .arg(&trc_m)
         .arg("--forces")
@@ -353,7 +324,7 @@ fn time_is_rebuilt_from_the_first_frame_number() {
         .expect("binary")
         .arg("process")
         .arg("--model")
-        .arg(model())
+        .arg(model_path())
         .arg("--markers")
         .arg(&p)
         .arg("--out")
@@ -380,7 +351,7 @@ fn c3d_markers_are_matched_by_name() {
         .expect("binary")
         .arg("process")
         .arg("--model")
-        .arg(model())
+        .arg(model_path())
         .arg("--markers")
         .arg(&c3d)
         .arg("--out")
@@ -396,7 +367,7 @@ fn c3d_markers_are_matched_by_name() {
 #[test]
 fn force_platform_columns_map_through_the_model_forces() {
     // A C3D's platforms come as `fp<k>_…` columns: a model force named `fp1` takes them.
-    let text = std::fs::read_to_string(model())
+    let text = std::fs::read_to_string(model_path())
         .expect("model")
         .replace("\"name\": \"tip\"", "\"name\": \"fp1\"");
     let m = natcoord::Model::from_json_str(&text, "fp_model").expect("model");

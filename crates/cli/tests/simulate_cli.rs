@@ -2,45 +2,11 @@
 //! force (`external_forces.mot`) from the first row of `truth_natural.csv` must follow
 //! `truth_joints.csv`.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn model_path() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json")
-}
-
-fn kinecon() -> Command {
-    Command::cargo_bin("kinecon").expect("kinecon binary")
-}
-
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(path).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
+mod common;
+use common::{bench, kinecon, model_path, read_csv_strict as read_csv};
 
 fn simulate(out: &Path, extra: &[&str]) {
     kinecon()

@@ -1,20 +1,10 @@
 //! `kinecon synth` against the independent shared truth of `shared/bench/four_dof`.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn kinecon() -> Command {
-    Command::cargo_bin("kinecon").expect("kinecon binary")
-}
+mod common;
+use common::{bench, kinecon, read_csv_strict as read_csv};
 
 fn synth(out: &Path, extra: &[&str]) {
     kinecon()
@@ -24,26 +14,6 @@ fn synth(out: &Path, extra: &[&str]) {
         .args(extra)
         .assert()
         .success();
-}
-
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(path).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (header, rows)
 }
 
 /// (header lines, rows) of a TRC file; rows are Frame#, Time, coordinates.
