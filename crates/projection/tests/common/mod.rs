@@ -1,39 +1,10 @@
 //! Test helpers: the shared references, a deterministic normal generator, a TRC reader.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
-pub fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-}
-
-pub fn model() -> natcoord::Model {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json");
-    natcoord::Model::from_file(p).expect("example model")
-}
-
-/// A comma-separated table with one header row.
-pub fn read_csv(path: PathBuf) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(&path).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
+// shared(), model(), read_csv() and the truth reader are natcoord's test helpers
+#[path = "../../../natcoord/tests/common/mod.rs"]
+mod base;
+pub use base::{model, shared};
 
 /// One frame of `truth_natural.csv`.
 pub struct TruthFrame {
@@ -43,28 +14,11 @@ pub struct TruthFrame {
     pub qdd: Vec<f64>,
 }
 
-/// truth_natural.csv rows split into (time, q, qd, qdd), 48 each.
+/// truth_natural.csv rows: time, q, q̇, q̈ (48 each).
 pub fn truth_natural() -> Vec<TruthFrame> {
-    let (h, rows) = read_csv(shared().join("bench/four_dof/truth_natural.csv"));
-    assert_eq!(h.len(), 145);
-    rows.into_iter()
-        .map(|r| {
-            let mut q = Vec::new();
-            let mut qd = Vec::new();
-            let mut qdd = Vec::new();
-            for b in 0..4 {
-                let o = 1 + 36 * b;
-                q.extend_from_slice(&r[o..o + 12]);
-                qd.extend_from_slice(&r[o + 12..o + 24]);
-                qdd.extend_from_slice(&r[o + 24..o + 36]);
-            }
-            TruthFrame {
-                t: r[0],
-                q,
-                qd,
-                qdd,
-            }
-        })
+    base::truth_natural()
+        .into_iter()
+        .map(|(t, q, qd, qdd)| TruthFrame { t, q, qd, qdd })
         .collect()
 }
 
