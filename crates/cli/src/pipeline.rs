@@ -406,15 +406,24 @@ fn deriv_nan(
 }
 
 /// The minimum number of frames the smoother needs.
-pub fn min_frames(settings: &ProcessSettings) -> usize {
+pub fn min_frames(settings: &ProcessSettings, rate_hz: f64) -> usize {
     match &settings.smoother {
         Smoother::Spline(_) => 5,
+        // what filtfilt itself requires; the padding does not depend on the cutoff, so an
+        // `auto` cutoff is sized with a nominal one (a design error is reported by the
+        // filtering itself)
         Smoother::Butterworth { filter: f, .. } => {
-            let order = f.order.clamp(1, 8);
-            match f.padtype {
-                filter::PadType::None => order * 2 + 2,
-                _ => f.padlen.unwrap_or(3 * (order + 1)) + 1,
-            }
+            let nominal = FilterSettings {
+                cutoff: match f.cutoff {
+                    Cutoff::Auto => Cutoff::Hz(rate_hz / 4.0),
+                    c => c,
+                },
+                ..*f
+            };
+            nominal
+                .design(rate_hz)
+                .map(|bw| filter::filtfilt::min_frames(&bw, f.padtype, f.padlen))
+                .unwrap_or(0)
         }
     }
 }
@@ -448,7 +457,7 @@ pub fn process_trial(
             input.markers.len()
         )));
     }
-    let needed = min_frames(settings);
+    let needed = min_frames(settings, input.rate_hz);
     if frames < needed {
         return Err(PipelineError::TooShort {
             frames,
