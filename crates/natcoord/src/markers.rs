@@ -163,11 +163,12 @@ fn rigid_fit(
 
 /// Estimates the local coordinates of a marker on body b from a trajectory of body
 /// coordinates and measured marker positions: c = mean over frames of X(q)⁻¹ (m − r_i),
-/// frames with a missing marker or a singular basis skipped. `None` when no frame is usable.
+/// frames with a missing marker or a singular basis skipped. Returns c and the number of
+/// frames used; `None` when no frame is usable.
 pub fn estimate_marker_local(
     body_q: impl Iterator<Item = [f64; 12]>,
     marker: impl Iterator<Item = [f64; 3]>,
-) -> Option<[f64; 3]> {
+) -> Option<([f64; 3], usize)> {
     let mut s = [0.0; 3];
     let mut k = 0usize;
     for (qb, m) in body_q.zip(marker) {
@@ -181,5 +182,5 @@ pub fn estimate_marker_local(
             k += 1;
         }
     }
-    (k > 0).then(|| [s[0] / k as f64, s[1] / k as f64, s[2] / k as f64])
+    (k > 0).then(|| ([s[0] / k as f64, s[1] / k as f64, s[2] / k as f64], k))
 }

@@ -938,29 +938,16 @@ impl Model {
         let n = self.n_coords();
         let map = crate::markers::MarkerMap::new(self);
         let frames = if nm == 0 { 0 } else { markers.len() / nm };
-        let mut q = vec![0.0; n];
+        // body coordinates of every frame from the placed markers (eq. 19)
+        let mut q = vec![0.0; frames * n];
         let mut fits = vec![crate::markers::BodyFit::Missing; self.bodies.len()];
-        let mut sums = vec![([0.0f64; 3], 0usize); nm];
         for k in 0..frames {
-            let row = &markers[k * nm..(k + 1) * nm];
-            map.measured_coordinates(self, row, &mut q, &mut fits);
-            for (m, mk) in self.markers.iter().enumerate() {
-                if mk.placed {
-                    continue;
-                }
-                let (b, _) = mk.attachments[0];
-                let qb = &q[NB * b..NB * b + NB];
-                let p = row[m];
-                if !p.iter().chain(qb).all(|x| x.is_finite()) {
-                    continue;
-                }
-                if let Some(c) = body::local_coords(qb, &p) {
-                    for d in 0..3 {
-                        sums[m].0[d] += c[d];
-                    }
-                    sums[m].1 += 1;
-                }
-            }
+            map.measured_coordinates(
+                self,
+                &markers[k * nm..(k + 1) * nm],
+                &mut q[k * n..(k + 1) * n],
+                &mut fits,
+            );
         }
         let mut out = self.clone();
         let mut report = Vec::new();
@@ -968,14 +955,20 @@ impl Model {
             if mk.placed {
                 continue;
             }
-            let (s, k) = sums[m];
-            if k > 0 {
-                let c = [s[0] / k as f64, s[1] / k as f64, s[2] / k as f64];
-                mk.attachments[0].1 = c;
-                mk.placed = true;
-                report.push((mk.name.clone(), c, k));
-            } else {
-                report.push((mk.name.clone(), [f64::NAN; 3], 0));
+            let (b, _) = mk.attachments[0];
+            let body_q = (0..frames).map(|k| {
+                let mut qb = [0.0; NB];
+                qb.copy_from_slice(&q[k * n + NB * b..k * n + NB * (b + 1)]);
+                qb
+            });
+            let positions = (0..frames).map(|k| markers[k * nm + m]);
+            match crate::markers::estimate_marker_local(body_q, positions) {
+                Some((c, used)) => {
+                    mk.attachments[0].1 = c;
+                    mk.placed = true;
+                    report.push((mk.name.clone(), c, used));
+                }
+                None => report.push((mk.name.clone(), [f64::NAN; 3], 0)),
             }
         }
         (out, report)
