@@ -629,7 +629,11 @@ pub fn process_trial(
             let chain = synth::ChainKinematics::new(model)
                 .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;
             let nj = model.joints.len();
-            let angles = joint_angles(model, &q, frames);
+            // every joint is revolute here (the chain recursion accepted the model)
+            let angles: Vec<f64> = driven::joint_angle_trajectory(model, &q)
+                .into_iter()
+                .flatten()
+                .collect();
             let angle_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
             let (sm, info) = smooth_all(
                 &angles,
@@ -740,58 +744,6 @@ fn inverse_kinematics(
     let mut q = measured.to_vec();
     let reports = projection::project_positions(model, &metric, &ik_settings, &mut q);
     Ok((q, reports))
-}
-
-/// Joint angles (frames × joints) of consistent coordinates: body rotations
-/// R_b = X(q) X₀⁻¹, relative rotation R = R_pᵀ R_c = Rot(â, θ) about the reference axis â,
-/// θ = atan2(â·vee(R − Rᵀ)/2, (tr R − 1)/2), unwrapped over frames.
-pub fn joint_angles(model: &Model, q: &[f64], frames: usize) -> Vec<f64> {
-    use nalgebra::{Matrix3, Vector3};
-    let n = model.n_coords();
-    let nj = model.joints.len();
-    let qref = model.reference_q();
-    let x0inv: Vec<Option<Matrix3<f64>>> = model
-        .bodies
-        .iter()
-        .map(|b| natcoord::body::basis(&b.reference).try_inverse())
-        .collect();
-    let axes: Vec<Vector3<f64>> = (0..nj)
-        .map(|j| Vector3::from(model.joint_axis(j, &qref).unwrap_or([0.0, 0.0, 1.0])))
-        .collect();
-    let mut out = vec![f64::NAN; frames * nj];
-    let mut prev = vec![f64::NAN; nj];
-    for f in 0..frames {
-        let qf = &q[f * n..(f + 1) * n];
-        let rot = |b: usize| -> Option<Matrix3<f64>> {
-            Some(natcoord::body::basis(&qf[12 * b..12 * b + 12]) * x0inv[b]?)
-        };
-        for (j, joint) in model.joints.iter().enumerate() {
-            let rp = match joint.parent {
-                Some(p) => rot(p),
-                None => Some(Matrix3::identity()),
-            };
-            let (Some(rp), Some(rc)) = (rp, rot(joint.child)) else {
-                continue;
-            };
-            let r = rp.transpose() * rc;
-            let vee = Vector3::new(
-                r[(2, 1)] - r[(1, 2)],
-                r[(0, 2)] - r[(2, 0)],
-                r[(1, 0)] - r[(0, 1)],
-            );
-            let mut th = (0.5 * axes[j].dot(&vee)).atan2(0.5 * (r.trace() - 1.0));
-            if !th.is_finite() {
-                continue;
-            }
-            if prev[j].is_finite() {
-                let tau = 2.0 * std::f64::consts::PI;
-                th -= tau * ((th - prev[j]) / tau).round();
-            }
-            prev[j] = th;
-            out[f * nj + j] = th;
-        }
-    }
-    out
 }
 
 /// The model with the constants from `source`, and their report.
