@@ -530,6 +530,19 @@ pub fn assign_platforms_nearest(
         let h = [d[0] - v * up[0], d[1] - v * up[1], d[2] - v * up[2]];
         (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
     };
+    // the markers of each candidate body, once
+    let body_markers: Vec<Vec<usize>> = bodies
+        .iter()
+        .map(|&b| {
+            model
+                .markers
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| m.attachments.iter().any(|(mb, _)| *mb == b))
+                .map(|(i, _)| i)
+                .collect()
+        })
+        .collect();
     let mut out = Vec::new();
     for k in 1.. {
         let name = format!("fp{k}");
@@ -558,13 +571,10 @@ pub fn assign_platforms_nearest(
                 .min(marker_time.len() - 1);
             let row = &markers[fr * nm..(fr + 1) * nm];
             let mut best: Option<(usize, f64)> = None;
-            for &b in &bodies {
-                let pts: Vec<[f64; 3]> = model
-                    .markers
+            for (&b, idx) in bodies.iter().zip(&body_markers) {
+                let pts: Vec<[f64; 3]> = idx
                     .iter()
-                    .enumerate()
-                    .filter(|(_, m)| m.attachments.iter().any(|(mb, _)| *mb == b))
-                    .map(|(i, _)| row[i])
+                    .map(|&i| row[i])
                     .filter(|x| x.iter().all(|v| v.is_finite()))
                     .collect();
                 if pts.is_empty() {
