@@ -4,7 +4,15 @@
 //! *exactly* W-orthogonal to null(C_q) at the point where it starts. The total correction
 //! q* − q⁰ is W-orthogonal to null(C_q(q*)) up to a defect that vanishes with the size of
 //! the correction (the Jacobian turns by O(|Δq|) along the way): the relative defect
-//! |Δqᵀ W t| / (|Δq|_W |t|_W) must shrink in proportion to the perturbation.
+//! |Δqᵀ W t| / (|Δq|_W |t|_W) is bounded by K·|Δq|₂, K a curvature of the constraint
+//! manifold (m⁻¹). Measured over 2 400 cases (4 metrics × 3 chord settings × 200 frames,
+//! perturbations 0.1–3 mm): at most 0.92 m⁻¹; the test requires K ≤ 5 m⁻¹. A correction
+//! that were not first-order orthogonal would give a relative defect of order one, i.e.
+//! K ≈ 100 m⁻¹ at these sizes.
+//!
+//! (An earlier version required the defect to shrink 3× for an 8× smaller perturbation;
+//! the defect is a maximum of absolute values, and cancellation between its first- and
+//! second-order terms made measured ratios as low as 1.5, so that check was flaky.)
 
 mod common;
 use natcoord::Model;
@@ -58,7 +66,6 @@ proptest! {
         // converge far below the perturbation so the stopping residual does not blur the defect
         let s = ProjectionSettings { metric: kind, chord_steps: chord, tolerance: 1e-14, ..Default::default() };
         let mut ws = Workspace::new(&model);
-        let mut rel = Vec::new();
         for a in [amp, amp / 8.0] {
             let q0: Vec<f64> = truth[frame].q.iter().zip(&dir).map(|(x, d)| x + a * d).collect();
             // (1) the first Newton step, exactly orthogonal at its starting point
@@ -68,19 +75,16 @@ proptest! {
             let d1: Vec<f64> = q1.iter().zip(&q0).map(|(x, y)| x - y).collect();
             let first = defect(&model, &metric, &q0, &d1);
             prop_assert!(first < 1e-9, "first step defect {first:e}");
-            // (2) the converged correction
+            // (2) the converged correction: relative defect ≤ K·|Δq|₂
             let mut q = q0.clone();
             let rep = project_position_frame(&model, &metric, &s, &mut q, &mut ws);
             prop_assert!(rep.is_ok() && rep.max_violation_after < 1e-14, "{rep:?}");
             let dq: Vec<f64> = q.iter().zip(&q0).map(|(x, y)| x - y).collect();
-            rel.push(defect(&model, &metric, &q, &dq));
+            let size = dq.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let rel = defect(&model, &metric, &q, &dq);
+            const K: f64 = 5.0; // m⁻¹, see the module comment
+            prop_assert!(rel <= K * size + 1e-9, "relative defect {rel:e} for |dq| = {size:e} (K = {:.2} m^-1)", rel / size);
         }
-        // first-order orthogonality: an 8 times smaller perturbation has a clearly smaller
-        // relative defect. Measured ratios are 3.6–10 (not always the asymptotic 8: the
-        // Jacobian's turn along the path and, with chord steps, the reused factorisation
-        // add terms of the same order); at least 3 times smaller is required.
-        let need = 3.0;
-        prop_assert!(rel[1] <= rel[0] / need + 1e-9, "defects {rel:?}");
     }
 }
 
