@@ -14,6 +14,7 @@ use crate::pipeline::{Kinematics, TrialInput};
 use anyhow::{bail, Context};
 use invdyn::{ExternalForceSeries, TrialDynamics};
 use natcoord::Model;
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -330,23 +331,6 @@ pub fn load_trial(
 
 /// Appends the shortest exact representation of `v` (empty for NaN: a gap) without an
 /// allocation per value.
-fn push_value(s: &mut String, v: f64) {
-    if v.is_finite() {
-        if v == 0.0 {
-            s.push('0');
-        } else {
-            // ryu: the shortest representation that reads back to the same f64
-            let mut b = ryu::Buffer::new();
-            s.push_str(b.format_finite(v));
-        }
-    } else if v.is_nan() {
-    } else if v > 0.0 {
-        s.push_str("inf");
-    } else {
-        s.push_str("-inf");
-    }
-}
-
 /// Writes a comma-separated table (one header row) whole, refusing to overwrite `inputs`.
 /// Non-finite values are written as empty fields.
 pub fn write_csv(
@@ -359,16 +343,26 @@ pub fn write_csv(
     let mut s = String::with_capacity(rows.len() * header.len() * 20 + 256);
     s.push_str(&header.join(","));
     s.push('\n');
-    for r in rows {
-        let mut first = true;
-        for v in r {
-            if !first {
-                s.push(',');
+    // Blocks of rows are formatted in parallel (rayon) and appended in order.
+    let blocks: Vec<String> = rows
+        .par_chunks(256)
+        .map(|block| {
+            let mut b = String::with_capacity(block.len() * header.len() * 20);
+            for r in block {
+                for (i, v) in r.iter().enumerate() {
+                    if i > 0 {
+                        b.push(',');
+                    }
+                    // shortest round-trip decimal; NaN as an empty field
+                    formats::number::push_number(&mut b, *v);
+                }
+                b.push('\n');
             }
-            first = false;
-            push_value(&mut s, *v);
-        }
-        s.push('\n');
+            b
+        })
+        .collect();
+    for b in &blocks {
+        s.push_str(b);
     }
     write_text(path, &s, inputs)
 }

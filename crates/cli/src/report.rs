@@ -175,25 +175,123 @@ fn frame_report(r: Option<&FrameReport>) -> Value {
     }
 }
 
-/// Per-frame entries of report.json.
+/// One frame's entry (status, iterations, max|C| before/after of every stage).
+fn frame_json(o: &Outcome, k: usize) -> Value {
+    let dynamics = |d: &invdyn::TrialDynamics| match d.frames.get(k) {
+        None => Value::Null,
+        Some(fd) => json!({"status": fd.status, "residuals": fd.residuals}),
+    };
+    json!({
+        "frame": k,
+        "time": o.time[k],
+        "flagged": o.flagged_frames.binary_search(&k).is_ok(),
+        "ik": frame_report(o.ik_reports.get(k)),
+        "position": frame_report(o.position_reports.get(k)),
+        "velocity": frame_report(o.rate_reports.get(k).map(|r| &r.velocity)),
+        "acceleration": frame_report(o.rate_reports.get(k).map(|r| &r.acceleration)),
+        "dynamics": dynamics(&o.loads),
+        "dynamics_filtered_only": dynamics(&o.baseline_loads),
+    })
+}
+
+/// Whether frame k needs the user's attention: flagged (gap), or a stage that did not
+/// converge / solve.
+fn frame_has_problem(o: &Outcome, k: usize) -> bool {
+    let bad = |r: Option<&FrameReport>| r.is_some_and(|r| r.status != FrameStatus::Converged);
+    let unsolved = |d: &invdyn::TrialDynamics| {
+        d.frames
+            .get(k)
+            .is_some_and(|f| f.status != invdyn::DynStatus::Solved)
+    };
+    o.flagged_frames.binary_search(&k).is_ok()
+        || bad(o.ik_reports.get(k))
+        || bad(o.position_reports.get(k))
+        || bad(o.rate_reports.get(k).map(|r| &r.velocity))
+        || bad(o.rate_reports.get(k).map(|r| &r.acceleration))
+        || unsolved(&o.loads)
+        || unsolved(&o.baseline_loads)
+}
+
+/// Per-frame entries of report.json for every frame with a problem (flagged, not converged,
+/// not solved) — the full per-frame record is `frames.csv` ([`frames_table`]).
+pub fn problem_frames_json(o: &Outcome) -> Vec<Value> {
+    (0..o.time.len())
+        .filter(|&k| frame_has_problem(o, k))
+        .map(|k| frame_json(o, k))
+        .collect()
+}
+
+/// Per-frame entries for every frame (the layout of [`problem_frames_json`]).
 pub fn frames_json(o: &Outcome) -> Vec<Value> {
+    (0..o.time.len()).map(|k| frame_json(o, k)).collect()
+}
+
+/// Header of `frames.csv`: one row per frame, the status of every stage as a code (see
+/// [`status_code`]), iterations and max|C| before / after.
+pub fn frames_header() -> Vec<String> {
+    let mut h: Vec<String> = vec!["frame".into(), "time".into(), "flagged".into()];
+    for st in ["ik", "position", "velocity", "acceleration"] {
+        for f in ["status", "iterations", "before", "after"] {
+            h.push(format!("{st}_{f}"));
+        }
+    }
+    for d in ["dynamics", "filtered_only_dynamics"] {
+        h.push(format!("{d}_status"));
+        h.push(format!("{d}_eom_residual"));
+    }
+    h
+}
+
+/// Status codes of `frames.csv`: projection 0 converged, 1 max_iterations, 2 rank_deficient,
+/// 3 non_finite; dynamics 0 solved, 1 singular, 2 non_finite; empty when the stage did not
+/// run (e.g. no IK in the paper's sequence).
+pub fn status_code(s: FrameStatus) -> f64 {
+    match s {
+        FrameStatus::Converged => 0.0,
+        FrameStatus::MaxIterations => 1.0,
+        FrameStatus::RankDeficient => 2.0,
+        FrameStatus::NonFinite => 3.0,
+    }
+}
+
+fn dyn_code(s: invdyn::DynStatus) -> f64 {
+    match s {
+        invdyn::DynStatus::Solved => 0.0,
+        invdyn::DynStatus::Singular => 1.0,
+        invdyn::DynStatus::NonFinite => 2.0,
+    }
+}
+
+/// Rows of `frames.csv` ([`frames_header`]).
+pub fn frames_table(o: &Outcome) -> Vec<Vec<f64>> {
+    let rep = |row: &mut Vec<f64>, r: Option<&FrameReport>| match r {
+        Some(r) => row.extend([
+            status_code(r.status),
+            r.iterations as f64,
+            r.max_violation_before,
+            r.max_violation_after,
+        ]),
+        None => row.extend([f64::NAN; 4]),
+    };
+    let dynamics = |row: &mut Vec<f64>, d: &invdyn::TrialDynamics, k: usize| match d.frames.get(k) {
+        Some(f) => row.extend([dyn_code(f.status), f.residuals.equations_of_motion]),
+        None => row.extend([f64::NAN; 2]),
+    };
     (0..o.time.len())
         .map(|k| {
-            let dynamics = |d: &invdyn::TrialDynamics| match d.frames.get(k) {
-                None => Value::Null,
-                Some(fd) => json!({"status": fd.status, "residuals": fd.residuals}),
-            };
-            json!({
-                "frame": k,
-                "time": o.time[k],
-                "flagged": o.flagged_frames.binary_search(&k).is_ok(),
-                "ik": frame_report(o.ik_reports.get(k)),
-                "position": frame_report(o.position_reports.get(k)),
-                "velocity": frame_report(o.rate_reports.get(k).map(|r| &r.velocity)),
-                "acceleration": frame_report(o.rate_reports.get(k).map(|r| &r.acceleration)),
-                "dynamics": dynamics(&o.loads),
-                "dynamics_filtered_only": dynamics(&o.baseline_loads),
-            })
+            let mut row = Vec::with_capacity(23);
+            row.push(k as f64);
+            row.push(o.time[k]);
+            row.push(f64::from(u8::from(
+                o.flagged_frames.binary_search(&k).is_ok(),
+            )));
+            rep(&mut row, o.ik_reports.get(k));
+            rep(&mut row, o.position_reports.get(k));
+            rep(&mut row, o.rate_reports.get(k).map(|r| &r.velocity));
+            rep(&mut row, o.rate_reports.get(k).map(|r| &r.acceleration));
+            dynamics(&mut row, &o.loads, k);
+            dynamics(&mut row, &o.baseline_loads, k);
+            row
         })
         .collect()
 }

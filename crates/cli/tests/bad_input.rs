@@ -345,7 +345,19 @@ fn gaps_are_filled_or_flagged_and_the_rest_is_processed() {
             .filter_map(|v| v.as_u64())
             .collect();
         assert_eq!(flagged, (100..131).collect::<Vec<u64>>(), "{name}");
-        assert_eq!(r["frames"][110]["flagged"], true);
+        // flagged frames are listed among the problem frames, with their record
+        let problems = r["problem_frames"].as_array().expect("problem frames");
+        let f110 = problems
+            .iter()
+            .find(|f| f["frame"] == 110)
+            .expect("frame 110");
+        assert_eq!(f110["flagged"], true);
+        let frames_csv = std::fs::read_to_string(out.join("frames.csv")).expect("frames.csv");
+        let line110 = frames_csv.lines().nth(111).expect("row of frame 110");
+        assert!(
+            line110.starts_with("110,") && line110.split(',').nth(2) == Some("1"),
+            "{line110}"
+        );
         // Flagged frames are empty in the outputs, the others complete.
         for f in [
             "kinematics.csv",

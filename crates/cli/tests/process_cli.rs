@@ -146,7 +146,7 @@ fn outputs_have_the_truth_layouts() {
         "parameters",
         "gaps",
         "summary",
-        "frames",
+        "problem_frames",
         "smoothing",
         "timings_s",
         "outputs",
@@ -154,13 +154,26 @@ fn outputs_have_the_truth_layouts() {
         assert!(!r[key].is_null(), "report.json lacks {key}");
     }
     assert!(r["accuracy"].is_null());
-    let frames = r["frames"].as_array().expect("frames");
-    assert_eq!(frames.len(), 201);
-    assert_eq!(frames[7]["position"]["status"], "converged");
-    assert!(frames[7]["position"]["iterations"].as_u64().is_some());
-    assert!(frames[7]["dynamics"]["residuals"]["equations_of_motion"]
-        .as_f64()
-        .is_some());
+    // every frame converged: no problem frames; the per-frame record is frames.csv
+    assert_eq!(r["problem_frames"].as_array().map(|a| a.len()), Some(0));
+    let text = std::fs::read_to_string(out.join("frames.csv")).expect("frames.csv");
+    let mut rdr = csv::Reader::from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .expect("header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.expect("row")).collect();
+    assert_eq!(rows.len(), 201);
+    assert_eq!(&rows[7][col("frame")], "7");
+    assert_eq!(&rows[7][col("position_status")], "0", "0 = converged");
+    assert!(rows[7][col("position_iterations")].parse::<u64>().is_ok());
+    let eom: f64 = rows[7][col("dynamics_eom_residual")]
+        .parse()
+        .expect("residual");
+    assert!(eom.is_finite() && eom < 1e-6, "{eom}");
     assert_eq!(
         r["parameters"]["lengths"].as_array().map(|a| a.len()),
         Some(4)
@@ -173,7 +186,7 @@ fn outputs_have_the_truth_layouts() {
         .iter()
         .filter_map(|t| t["stage"].as_str())
         .collect();
-    assert!(stages.contains(&"inverse_dynamics") && stages.contains(&"write_tables"));
+    assert!(stages.contains(&"inverse_dynamics") && stages.contains(&"write_outputs"));
 }
 
 #[test]

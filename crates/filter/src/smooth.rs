@@ -112,6 +112,36 @@ fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
     c
 }
 
+/// P⁺ = F P Fᵀ + Q for the upper-triangular F of [`model`] and a symmetric P: A = F P skips
+/// F's zeros, and only the upper triangle of A Fᵀ is formed (then mirrored), 110 instead of
+/// 250 multiply-adds for m = 5 — the covariance recursion is most of the filter's cost
+/// until the steady state.
+#[inline(always)]
+fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
+    let mut a = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            let mut s = 0.0;
+            for k in i..D {
+                s += f[i][k] * p[k][j];
+            }
+            a[i][j] = s;
+        }
+    }
+    let mut b = [[0.0; D]; D];
+    for i in 0..D {
+        for j in i..D {
+            let mut s = q[i][j];
+            for k in j..D {
+                s += a[i][k] * f[j][k];
+            }
+            b[i][j] = s;
+            b[j][i] = s;
+        }
+    }
+    b
+}
+
 fn transpose<const D: usize>(a: &M<D>) -> M<D> {
     let mut t = [[0.0; D]; D];
     for i in 0..D {
@@ -201,6 +231,9 @@ struct Store<const D: usize> {
     pf: Vec<M<D>>,
 }
 
+/// Steps between two tests for the steady state of the Riccati recursion.
+const STEADY_CHECK: usize = 8;
+
 /// Kalman filter pass with r = 1; returns −2 log L (σ² concentrated out, the first D —
 /// diffuse — innovations left out) and σ̂², storing the moments when `store` is given.
 fn kalman<const D: usize>(
@@ -210,7 +243,6 @@ fn kalman<const D: usize>(
     mut store: Option<&mut Store<D>>,
 ) -> Option<(f64, f64)> {
     let (f, q) = model::<D>(h, lambda);
-    let ft = transpose(&f);
     let (mut x, mut p) = prior::<D>();
     let mut sum_e2 = 0.0;
     let mut sum_logs = 0.0;
@@ -245,13 +277,7 @@ fn kalman<const D: usize>(
             }
             x = xp;
             if steady.is_none() {
-                let mut pp = mat_mul(&mat_mul(&f, &p), &ft);
-                for i in 0..D {
-                    for j in 0..D {
-                        pp[i][j] += q[i][j];
-                    }
-                }
-                p = pp;
+                p = propagate(&f, &p, &q);
             }
         }
         if let Some(s) = store.as_deref_mut() {
@@ -278,31 +304,31 @@ fn kalman<const D: usize>(
                     g[i] = p[i][0] / sv;
                     x[i] += g[i] * e;
                 }
+                // P ← P − g P₀ᵀ, formed in the upper triangle and mirrored (kept symmetric)
                 let row0 = p[0];
                 for i in 0..D {
-                    for j in 0..D {
-                        p[i][j] -= g[i] * row0[j];
-                    }
-                }
-                for i in 0..D {
-                    for j in i + 1..D {
-                        let a = 0.5 * (p[i][j] + p[j][i]);
+                    for j in i..D {
+                        let a = p[i][j] - g[i] * row0[j];
                         p[i][j] = a;
                         p[j][i] = a;
                     }
                 }
-                if let Some(prev) = last_pp {
-                    let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-                    let diff = pp_now
-                        .iter()
-                        .flatten()
-                        .zip(prev.iter().flatten())
-                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                    if seen > 2 * D && diff <= 1e-13 * scale {
-                        steady = Some((pp_now, g, sv, p));
+                // Steady-state test every STEADY_CHECK steps against the predicted covariance
+                // of the last test (a change ≤ 1e-13 of the scale over that many steps).
+                if seen % STEADY_CHECK == 0 {
+                    if let Some(prev) = last_pp {
+                        let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                        let diff = pp_now
+                            .iter()
+                            .flatten()
+                            .zip(prev.iter().flatten())
+                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                        if seen > 2 * D && diff <= 1e-13 * scale {
+                            steady = Some((pp_now, g, sv, p));
+                        }
                     }
+                    last_pp = Some(pp_now);
                 }
-                last_pp = Some(pp_now);
             }
             seen += 1;
             if seen > D {

@@ -62,6 +62,7 @@ mod c3d_params;
 pub mod csv;
 mod error;
 pub mod mot;
+pub mod number;
 mod table;
 pub mod trc;
 mod trial;

@@ -19,6 +19,7 @@
 //! equal `NumFrames`, so a truncated file is an error.
 
 use crate::{FormatError, MarkerTrial, Units};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// Reads a TRC file.
@@ -307,32 +308,42 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
         let _ = write!(s, "\tX{j}\tY{j}\tZ{j}");
     }
     s.push_str("\n\n");
-    for k in 0..n {
-        let _ = write!(s, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
-        for j in 0..m {
-            let p = trial.get(k, j);
-            if p.iter().any(|v| v.is_nan()) {
-                s.push_str("\t\t\t");
-            } else {
-                let _ = write!(
-                    s,
-                    "\t{}\t{}\t{}",
-                    fmt_num(p[0]),
-                    fmt_num(p[1]),
-                    fmt_num(p[2])
-                );
+    // Rows are formatted in parallel blocks (rayon) and joined in order.
+    let rows: Vec<String> = (0..n)
+        .collect::<Vec<_>>()
+        .par_chunks(256)
+        .map(|ks| {
+            let mut b = String::with_capacity(ks.len() * (m * 3 * 12 + 16));
+            for &k in ks {
+                let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
+                for j in 0..m {
+                    let p = trial.get(k, j);
+                    if p.iter().any(|v| v.is_nan()) {
+                        b.push_str("\t\t\t");
+                    } else {
+                        for v in p {
+                            b.push('\t');
+                            crate::number::push_number(&mut b, v);
+                        }
+                    }
+                }
+                b.push('\n');
             }
-        }
-        s.push('\n');
+            b
+        })
+        .collect();
+    for r in rows {
+        s.push_str(&r);
     }
     Ok(s)
 }
 
 /// Shortest representation that parses back to the same value (`-0` written as `0`).
+/// NaN is written as `NaN` (the MOT and CSV writers' missing value).
 pub(crate) fn fmt_num(v: f64) -> String {
-    if v == 0.0 {
-        "0".to_string()
+    if v.is_nan() {
+        "NaN".to_string()
     } else {
-        format!("{v}")
+        crate::number::format_number(v)
     }
 }

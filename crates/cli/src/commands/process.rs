@@ -15,7 +15,9 @@
 
 use anyhow::{bail, Context};
 use cli::accuracy::{compare, Comparison, Truth};
-use cli::pipeline::{process_trial, Outcome, ParameterSource, ProcessSettings, Sequence, Smoother};
+use cli::pipeline::{
+    process_trial, Kinematics, Outcome, ParameterSource, ProcessSettings, Sequence, Smoother,
+};
 use filter::{Cutoff, FilterSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use projection::MetricKind;
@@ -393,64 +395,98 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         std::fs::create_dir_all(d)
             .with_context(|| format!("cannot create the output directory {}", d.display()))?;
     }
-    let mut outputs = Vec::new();
     let t_write = Instant::now();
     let n = model.n_coords();
     let om = &outcome.model;
-    let p = out.join("markers_corrected.trc");
-    formats::ensure_not_input(&p, &inputs)?;
-    let corrected_markers = cli::io::markers_of(
-        om,
-        &outcome.corrected.q,
-        trial.rate_hz,
-        trial.first_frame,
-        trial.units,
-    );
-    formats::trc::write(&p, &corrected_markers).map_err(cli::io::flat)?;
-    outputs.push(p);
     let kin_header = natcoord::natural_csv_header(&model);
     let loads_header = invdyn::loads_header(&model);
-    for (dir, kin, loads) in [
-        (out, &outcome.corrected, &outcome.loads),
-        (&fo, &outcome.baseline, &outcome.baseline_loads),
-    ] {
-        let p = dir.join("kinematics.csv");
-        cli::io::write_csv(
-            &p,
-            &kin_header,
-            &cli::io::kinematics_rows(&outcome.time, kin, n),
-            &inputs,
-        )?;
-        outputs.push(p);
-        let p = dir.join("joint_loads.csv");
-        cli::io::write_csv(
-            &p,
-            &loads_header,
-            &cli::io::loads_rows(om, &outcome.time, loads),
-            &inputs,
-        )?;
-        outputs.push(p);
-    }
-    io_timings.push(("write_tables".into(), t_write.elapsed().as_secs_f64()));
-    progress.done();
-
     let comparison = truth
         .as_ref()
         .map(|tr| compare(&model, &outcome, tr, args.trim_s));
-
-    progress.stage("plots");
-    if !args.no_plots {
-        let t = Instant::now();
-        let files = cli::plots::write_plots(
-            &out.join("plots"),
-            &model,
-            &outcome,
-            truth.as_ref(),
+    // Every output is independent: the tables and the plots are written concurrently
+    // (each whole, through a temporary file and a rename).
+    let trc_path = out.join("markers_corrected.trc");
+    let frames_path = out.join("frames.csv");
+    let write_trc = || -> anyhow::Result<Vec<PathBuf>> {
+        formats::ensure_not_input(&trc_path, &inputs)?;
+        let corrected_markers = cli::io::markers_of(
+            om,
+            &outcome.corrected.q,
+            trial.rate_hz,
+            trial.first_frame,
+            trial.units,
+        );
+        formats::trc::write(&trc_path, &corrected_markers).map_err(cli::io::flat)?;
+        Ok(vec![trc_path.clone()])
+    };
+    let write_pair = |dir: &Path, kin: &Kinematics, loads: &invdyn::TrialDynamics| {
+        let kp = dir.join("kinematics.csv");
+        let lp = dir.join("joint_loads.csv");
+        let (a, b) = rayon::join(
+            || {
+                cli::io::write_csv(
+                    &kp,
+                    &kin_header,
+                    &cli::io::kinematics_rows(&outcome.time, kin, n),
+                    &inputs,
+                )
+            },
+            || {
+                cli::io::write_csv(
+                    &lp,
+                    &loads_header,
+                    &cli::io::loads_rows(om, &outcome.time, loads),
+                    &inputs,
+                )
+            },
+        );
+        a?;
+        b?;
+        anyhow::Ok(vec![kp, lp])
+    };
+    let write_frames = || -> anyhow::Result<Vec<PathBuf>> {
+        cli::io::write_csv(
+            &frames_path,
+            &cli::report::frames_header(),
+            &cli::report::frames_table(&outcome),
             &inputs,
         )?;
-        outputs.extend(files);
-        io_timings.push(("plots".into(), t.elapsed().as_secs_f64()));
+        Ok(vec![frames_path.clone()])
+    };
+    let plot_dir = out.join("plots");
+    let write_plots = || -> anyhow::Result<(Vec<PathBuf>, f64)> {
+        if args.no_plots {
+            return Ok((Vec::new(), 0.0));
+        }
+        let t = Instant::now();
+        let files = cli::plots::write_plots(&plot_dir, &model, &outcome, truth.as_ref(), &inputs)?;
+        Ok((files, t.elapsed().as_secs_f64()))
+    };
+    let ((trc, frames), ((corr, base), plots)) = rayon::join(
+        || rayon::join(write_trc, write_frames),
+        || {
+            rayon::join(
+                || {
+                    rayon::join(
+                        || write_pair(out, &outcome.corrected, &outcome.loads),
+                        || write_pair(&fo, &outcome.baseline, &outcome.baseline_loads),
+                    )
+                },
+                write_plots,
+            )
+        },
+    );
+    let mut outputs = Vec::new();
+    outputs.extend(trc?);
+    outputs.extend(corr?);
+    outputs.extend(base?);
+    outputs.extend(frames?);
+    let (plot_files, plot_s) = plots?;
+    io_timings.push(("write_outputs".into(), t_write.elapsed().as_secs_f64()));
+    if !args.no_plots {
+        io_timings.push(("plots".into(), plot_s));
     }
+    outputs.extend(plot_files);
     progress.done();
 
     progress.stage("report");
@@ -517,7 +553,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         "outputs": outputs,
         "accuracy": comparison,
         "smoothing": outcome.smoothing,
-        "frames": cli::report::frames_json(&outcome),
+        "problem_frames": cli::report::problem_frames_json(&outcome),
     });
     let text = serde_json::to_string_pretty(&report)?;
     cli::io::write_text(&report_path, &(text + "\n"), &inputs)?;
@@ -567,7 +603,7 @@ pub fn summary(p: &Processed, out: &Path) -> String {
     let total: f64 = o.timings.iter().map(|t| t.1).sum();
     s += &format!("pipeline time: {:.3} s\n", total);
     s += &format!(
-        "wrote {} files into {} (report.json, kinematics.csv, joint_loads.csv, markers_corrected.trc, filtered_only/, plots/)\n",
+        "wrote {} files into {} (report.json, frames.csv, kinematics.csv, joint_loads.csv, markers_corrected.trc, filtered_only/, plots/)\n",
         p.outputs.len(),
         out.display()
     );
