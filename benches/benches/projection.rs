@@ -11,9 +11,11 @@ use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criteri
 use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates};
 use natcoord::Model;
 use projection::{
-    project_position_frame, project_positions, project_positions_serial, project_rates,
-    project_rates_frame, DenseSolver, Metric, MetricKind, ProjectionSettings, Solver, SparseSolver,
-    Workspace,
+    project_position_frame, project_position_lanes, project_position_lanes_baseline,
+    project_positions, project_positions_serial, project_rates, project_rates_frame,
+    project_rates_lanes, project_rates_lanes_baseline, DenseSolver, FrameReport, LaneWorkspace,
+    Metric, MetricKind, ProjectionSettings, RatesReport, Solver, SparseSolver, Workspace,
+    DEFAULT_RANK_TOLERANCE, LANES,
 };
 
 /// Position then velocity + acceleration projection of one frame, the rates from
@@ -89,7 +91,7 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for (name, kind, chord) in [
         (
-            "position_unit_sparse",
+            "position_markers_sparse",
             settings.metric.clone(),
             settings.chord_steps,
         ),
@@ -120,7 +122,7 @@ fn bench(c: &mut Criterion) {
         let mut ws = DenseSolver.workspace(&model);
         let mut q = vec![0.0; n];
         let mut f = 0;
-        g.bench_function("position_unit_dense_faer", |b| {
+        g.bench_function("position_markers_dense_faer", |b| {
             b.iter(|| {
                 q.copy_from_slice(&q0[f * n..(f + 1) * n]);
                 f = (f + 1) % frames;
@@ -139,7 +141,7 @@ fn bench(c: &mut Criterion) {
         let mut ws = Workspace::new(&model);
         let (mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n]);
         let mut f = 0;
-        g.bench_function("rates_unit_sparse", |b| {
+        g.bench_function("rates_markers_sparse", |b| {
             b.iter(|| {
                 qd.copy_from_slice(&qd0[f * n..(f + 1) * n]);
                 qdd.copy_from_slice(&qdd0[f * n..(f + 1) * n]);
@@ -160,7 +162,7 @@ fn bench(c: &mut Criterion) {
         let mut ws = Workspace::new(&model);
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let mut f = 0;
-        g.bench_function("position_and_rates_unit_sparse", |b| {
+        g.bench_function("position_and_rates_markers_sparse", |b| {
             b.iter(|| {
                 let s = f * n..(f + 1) * n;
                 q.copy_from_slice(&q0[s.clone()]);
@@ -170,6 +172,72 @@ fn bench(c: &mut Criterion) {
                 full_frame(
                     &model, &metric, &settings, &mut q, &mut qd, &mut qdd, &mut ws,
                 )
+            })
+        });
+    }
+    g.finish();
+
+    // LANES frames at a time (the path of project_positions / project_rates): position +
+    // rates of one batch, throughput in frames; the run-time dispatched build (AVX2 + FMA
+    // where the CPU has them) and the baseline build.
+    let mut g = c.benchmark_group("projection_lanes");
+    g.throughput(Throughput::Elements(LANES as u64));
+    for baseline in [false, true] {
+        let mut lw = LaneWorkspace::new(&model);
+        let b = n * LANES;
+        let (mut q, mut qd, mut qdd) = (vec![0.0; b], vec![0.0; b], vec![0.0; b]);
+        let rep0 = FrameReport {
+            status: projection::FrameStatus::Converged,
+            iterations: 0,
+            max_violation_before: 0.0,
+            max_violation_after: 0.0,
+        };
+        let mut reps = vec![rep0; LANES];
+        let mut rr = vec![
+            RatesReport {
+                velocity: rep0,
+                acceleration: rep0,
+            };
+            LANES
+        ];
+        let batches = frames / LANES;
+        let mut k = 0;
+        let name = if baseline {
+            "position_and_rates_markers_baseline_build"
+        } else {
+            "position_and_rates_markers"
+        };
+        g.bench_function(name, |bch| {
+            bch.iter(|| {
+                let s = k * b..(k + 1) * b;
+                q.copy_from_slice(&q0[s.clone()]);
+                qd.copy_from_slice(&qd0[s.clone()]);
+                qdd.copy_from_slice(&qdd0[s]);
+                k = (k + 1) % batches;
+                if baseline {
+                    project_position_lanes_baseline(&metric, &settings, &mut q, &mut reps, &mut lw);
+                    project_rates_lanes_baseline(
+                        &metric,
+                        DEFAULT_RANK_TOLERANCE,
+                        &q,
+                        &mut qd,
+                        &mut qdd,
+                        &mut rr,
+                        &mut lw,
+                    );
+                } else {
+                    project_position_lanes(&metric, &settings, &mut q, &mut reps, &mut lw);
+                    project_rates_lanes(
+                        &metric,
+                        DEFAULT_RANK_TOLERANCE,
+                        &q,
+                        &mut qd,
+                        &mut qdd,
+                        &mut rr,
+                        &mut lw,
+                    );
+                }
+                black_box((&reps, &rr));
             })
         });
     }

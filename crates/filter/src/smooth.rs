@@ -18,8 +18,8 @@
 //!
 //! The ratio λ = q/r is chosen per signal by maximising the marginal likelihood of the data
 //! (the prediction-error decomposition of the Kalman filter, the noise variance r
-//! concentrated out, the first three — diffuse — innovations left out), by a golden-section
-//! search over log₁₀ λ. Missing samples (NaN) are skipped by the filter (no update), so gaps
+//! concentrated out, the first three — diffuse — innovations left out), by a grid and Brent's
+//! method over log₁₀ λ. Missing samples (NaN) are skipped by the filter (no update), so gaps
 //! are bridged by the prior and reported by the caller. `smoothing_factor` (> 1 smooths more)
 //! divides the chosen λ; the default 1 keeps the likelihood optimum.
 //!
@@ -406,8 +406,14 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
     Some(xs)
 }
 
+/// Tolerance of the likelihood search in log₁₀ λ (a factor 10^0.005 ≈ 1.2 % in λ).
+const SEARCH_TOL: f64 = 0.005;
+
+/// Minimises `objective` over [lo, hi]: a coarse grid of 9 points, then Brent's method
+/// (parabolic interpolation, golden-section steps where a parabola is not trusted) in the
+/// two grid cells around the best point, to [`SEARCH_TOL`]. An objective value that is not
+/// finite (a failed filter pass) only ever triggers golden-section steps.
 fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
-    // coarse grid, then golden section around the best grid point
     let steps = 8;
     let mut best = (lo, f64::INFINITY);
     for i in 0..=steps {
@@ -418,27 +424,87 @@ fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
         }
     }
     let w = (hi - lo) / steps as f64;
-    let (mut a, mut b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (objective(c), objective(d));
-    for _ in 0..14 {
-        if fc < fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = objective(c);
+    let (a, b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
+    brent(objective, a, b, best, SEARCH_TOL)
+}
+
+/// Brent's minimisation (R. P. Brent, *Algorithms for Minimization without Derivatives*,
+/// 1973, ch. 5) on [a, b] starting from the known point `start` = (x, f(x)) inside it.
+fn brent(
+    objective: &dyn Fn(f64) -> f64,
+    mut a: f64,
+    mut b: f64,
+    start: (f64, f64),
+    tol: f64,
+) -> f64 {
+    let cgold = 0.5 * (3.0 - 5f64.sqrt());
+    let (mut x, mut fx) = start;
+    let (mut w, mut fw) = (x, fx);
+    let (mut v, mut fv) = (x, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..100 {
+        let xm = 0.5 * (a + b);
+        let tol1 = tol + 1e-12 * x.abs();
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden = true;
+        if e.abs() > tol1 && fx.is_finite() && fw.is_finite() && fv.is_finite() {
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            } else {
+                q = -q;
+            }
+            let etemp = e;
+            if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = tol1.copysign(xm - x);
+                }
+                golden = false;
+            }
+        }
+        if golden {
+            e = if x >= xm { a - x } else { b - x };
+            d = cgold * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
         } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = objective(d);
+            x + tol1.copysign(d)
+        };
+        let fu = objective(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx) = (u, fu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
         }
     }
-    0.5 * (a + b)
+    x
 }
 
 fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {

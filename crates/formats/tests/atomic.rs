@@ -1,7 +1,6 @@
 //! write_atomic and the input guard.
 
 use formats::{ensure_not_input, write_atomic, write_atomic_guarded, FormatError};
-use std::io::Write;
 
 #[test]
 fn failed_write_leaves_the_target_untouched_and_no_temp_file() {

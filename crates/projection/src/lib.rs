@@ -57,12 +57,17 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 pub mod error;
+pub mod lanes;
 pub mod metric;
 pub mod project;
 pub mod settings;
 pub mod solver;
 
 pub use error::ProjectionError;
+pub use lanes::{
+    project_position_lanes, project_position_lanes_baseline, project_rates_lanes,
+    project_rates_lanes_baseline, LaneWorkspace, LANES,
+};
 pub use metric::Metric;
 pub use project::{
     project_acceleration_frame, project_acceleration_frame_with, project_accelerations,

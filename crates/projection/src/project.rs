@@ -2,6 +2,7 @@
 //! accelerations (eq. 22), single frame and parallel over frames.
 
 use crate::error::ProjectionError;
+use crate::lanes::{project_position_lanes, project_rates_lanes, LaneWorkspace, LANES};
 use crate::metric::Metric;
 use crate::settings::{ProjectionSettings, DEFAULT_RANK_TOLERANCE};
 use crate::solver::{Solver, SparseSolver, Workspace};
@@ -426,9 +427,11 @@ fn n_frames(len: usize, n: usize, what: &str) -> Result<usize, ProjectionError> 
 }
 
 /// Position projection of every frame of `q` (frames × n, row-major), in parallel (rayon,
-/// one [`Workspace`] per task of [`FRAMES_PER_TASK`] frames). The result does not depend on
-/// the number of threads. A frame that does not converge keeps its status in the report
-/// and never stops the others.
+/// one [`LaneWorkspace`] per task of [`FRAMES_PER_TASK`] frames, [`LANES`] frames at a
+/// time in SIMD lanes, see [`crate::lanes`]). The result does not depend on the number of
+/// threads; it equals the one-frame solver's ([`try_project_positions`] with
+/// [`SparseSolver`]) to rounding. A frame that does not converge keeps its status in the
+/// report and never stops the others.
 ///
 /// # Panics
 /// If `q.len()` is not a multiple of n (use [`try_project_positions`] to get an error).
@@ -438,10 +441,24 @@ pub fn project_positions(
     settings: &ProjectionSettings,
     q: &mut [f64],
 ) -> Vec<FrameReport> {
-    match try_project_positions(model, &SparseSolver, metric, settings, q) {
-        Ok(r) => r,
+    let n = model.n_coords();
+    let frames = match n_frames(q.len(), n, "q") {
+        Ok(f) => f,
         Err(e) => panic!("project_positions: {e}"),
-    }
+    };
+    let mut reports = vec![FrameReport::bad(FrameStatus::NonFinite, f64::NAN); frames];
+    let proto = LaneWorkspace::new(model);
+    q.par_chunks_mut(n * FRAMES_PER_TASK)
+        .zip(reports.par_chunks_mut(FRAMES_PER_TASK))
+        .for_each_init(
+            || proto.clone(),
+            |ws, (qc, rc)| {
+                for (qb, rb) in qc.chunks_mut(n * LANES).zip(rc.chunks_mut(LANES)) {
+                    project_position_lanes(metric, settings, qb, rb, ws);
+                }
+            },
+        );
+    reports
 }
 
 /// [`project_positions`] for any constraint set and solver, checking the dimensions.
@@ -579,7 +596,7 @@ pub fn project_accelerations(
 }
 
 /// Velocity then acceleration projection of every frame sharing one factorisation per
-/// frame, in parallel.
+/// frame, in parallel, [`LANES`] frames at a time in SIMD lanes ([`crate::lanes`]).
 ///
 /// # Panics
 /// On mismatched lengths (see [`try_project_rates`]).
@@ -590,18 +607,45 @@ pub fn project_rates(
     qd: &mut [f64],
     qdd: &mut [f64],
 ) -> Vec<RatesReport> {
-    match try_project_rates(
-        model,
-        &SparseSolver,
-        metric,
-        DEFAULT_RANK_TOLERANCE,
-        q,
-        qd,
-        qdd,
-    ) {
-        Ok(r) => r,
+    let n = model.n_coords();
+    let checked = n_frames(q.len(), n, "q").and_then(|f| {
+        check_same(q.len(), qd.len(), "qd")?;
+        check_same(q.len(), qdd.len(), "qdd")?;
+        Ok(f)
+    });
+    let frames = match checked {
+        Ok(f) => f,
         Err(e) => panic!("project_rates: {e}"),
-    }
+    };
+    let bad = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
+    let mut reports = vec![
+        RatesReport {
+            velocity: bad,
+            acceleration: bad,
+        };
+        frames
+    ];
+    let proto = LaneWorkspace::new(model);
+    let t = n * FRAMES_PER_TASK;
+    qd.par_chunks_mut(t)
+        .zip(qdd.par_chunks_mut(t))
+        .zip(q.par_chunks(t))
+        .zip(reports.par_chunks_mut(FRAMES_PER_TASK))
+        .for_each_init(
+            || proto.clone(),
+            |ws, (((vc, ac), qc), rc)| {
+                let b = n * LANES;
+                for (((v, a), qf), rep) in vc
+                    .chunks_mut(b)
+                    .zip(ac.chunks_mut(b))
+                    .zip(qc.chunks(b))
+                    .zip(rc.chunks_mut(LANES))
+                {
+                    project_rates_lanes(metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rep, ws);
+                }
+            },
+        );
+    reports
 }
 
 /// [`project_rates`] for any constraint set and solver, checking the dimensions.

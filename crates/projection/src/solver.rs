@@ -239,31 +239,31 @@ impl<C: Constraints + ?Sized> Solver<C> for DenseSolver {
 #[derive(Clone, Debug)]
 pub struct SparseSymbolic {
     /// perm[i] = original row at position i of the banded order.
-    perm: Vec<usize>,
+    pub(crate) perm: Vec<usize>,
     /// first[i] = first column of the envelope of permuted row i of G (and of L).
-    first: Vec<usize>,
+    pub(crate) first: Vec<usize>,
     /// Row–body pairs of permuted row i: `pair_ptr[i]..pair_ptr[i + 1]`.
-    pair_ptr: Vec<usize>,
+    pub(crate) pair_ptr: Vec<usize>,
     /// Body of each pair.
-    pair_body: Vec<usize>,
+    pub(crate) pair_body: Vec<usize>,
     /// Bit β set when 3-block β (r_i, r_j, u, v) of the pair's C_q 12-vector can be nonzero.
-    pair_mask: Vec<u8>,
+    pub(crate) pair_mask: Vec<u8>,
     /// Jacobian plan: target 3-block (12·pair + 3·slot), constant part and term range.
-    tgt_off: Vec<usize>,
-    tgt_const: Vec<[f64; 3]>,
-    tgt_ptr: Vec<usize>,
-    term_coef: Vec<f64>,
-    term_src: Vec<usize>,
+    pub(crate) tgt_off: Vec<usize>,
+    pub(crate) tgt_const: Vec<[f64; 3]>,
+    pub(crate) tgt_ptr: Vec<usize>,
+    pub(crate) term_coef: Vec<f64>,
+    pub(crate) term_src: Vec<usize>,
     /// G plan: entries of permuted row i are `g_ptr[i]..g_ptr[i + 1]`; entry e is column
     /// `g_col[e]` and sums c_a · y_b over `g_pp[g_pp_ptr[e]..g_pp_ptr[e + 1]]` (pairs a, b on
     /// the same body; a is the one with fewer nonzero 3-blocks, the only ones summed).
-    g_ptr: Vec<usize>,
-    g_col: Vec<usize>,
-    g_pp_ptr: Vec<usize>,
-    g_pp: Vec<(usize, usize)>,
+    pub(crate) g_ptr: Vec<usize>,
+    pub(crate) g_col: Vec<usize>,
+    pub(crate) g_pp_ptr: Vec<usize>,
+    pub(crate) g_pp: Vec<(usize, usize)>,
     /// Dimensions.
-    n: usize,
-    m: usize,
+    pub(crate) n: usize,
+    pub(crate) m: usize,
 }
 
 /// A 3-block of C_q while the plan is built: (first column, constant part, (source block,

@@ -331,11 +331,21 @@ fn results_do_not_depend_on_the_thread_count_and_match_the_serial_and_dense_path
         assert_eq!(one.1, other.1);
         assert_eq!(one.4, other.4);
     }
+    // The parallel front end runs LANES frames at a time in SIMD lanes; the one-frame
+    // solver reaches the same configurations to rounding, with the same statuses.
     let mut q = q0.clone();
     let serial =
         project_positions_serial(&model, &SparseSolver, &metric, &s, &mut q).expect("dims");
-    assert_eq!(serial, one.1);
-    assert_eq!(q, one.0);
+    for (a, b) in serial.iter().zip(&one.1) {
+        assert_eq!(a.status, b.status);
+        assert!(a.max_violation_after < s.tolerance && b.max_violation_after < s.tolerance);
+        assert!((a.max_violation_before - b.max_violation_before).abs() < 1e-14);
+    }
+    let d = q
+        .iter()
+        .zip(&one.0)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(d < 1e-12, "lanes vs one frame at a time {d:e}");
     // The dense (faer) reference solver reaches the same configurations.
     let mut qdn = q0.clone();
     let dense = try_project_positions(&model, &DenseSolver, &metric, &s, &mut qdn).expect("dims");

@@ -1,0 +1,877 @@
+//! Several frames at once, one per SIMD lane: the sparse solver's arithmetic on
+//! `[f64; LANES]` values.
+//!
+//! Every frame of a trial has the same constraint structure, so the symbolic analysis of
+//! [`SparseSymbolic`] (Jacobian plan, row order, envelope, G pair lists) can drive
+//! [`LANES`] frames at the same time: every scalar of [`SparseSolver`](crate::SparseSolver)
+//! becomes a `[f64; LANES]`, the loops keep their trip counts, and the compiler turns the
+//! innermost lane loop into vector instructions. What bounds the one-frame solver — short
+//! loops (3-blocks, envelope rows of 1–15) whose dependency chains leave the core idle — is
+//! shared by the lanes: each loop iteration now carries `LANES` independent chains.
+//!
+//! Everything is evaluated from the plan, so the lanes need no per-lane callbacks into the
+//! model: every constraint is a quadratic C(q) = a(q)·b(q) − c with a, b linear in q, whose
+//! gradient row J(q) is affine in q. Hence, exactly (METHOD.md eq. 3–5):
+//!
+//! ```text
+//! C(q)   = C(0) + ½ (J(q) + J(0)) q          (the mid-point rule is exact for a quadratic)
+//! Q_d(q̇) = −q̇ᵀ H q̇ = −(J(q̇) − J(0)) q̇        (H the constant Hessian of C)
+//! ```
+//!
+//! with J(0) the plan's constant parts. The Newton iteration, the chord corrections and the
+//! statuses follow [`project_position_frame_with`](crate::project_position_frame_with)
+//! lane by lane: a lane that has converged (or failed) is frozen — its correction is masked
+//! to zero — while the others go on. Lanes are independent in the arithmetic, so a NaN in one
+//! frame never reaches another. Results equal the one-frame solver's to rounding (the sums
+//! run in another order), not bit for bit; they never depend on the thread count.
+
+use crate::metric::Metric;
+use crate::project::{FrameReport, FrameStatus, RatesReport};
+use crate::settings::ProjectionSettings;
+use crate::solver::SparseSymbolic;
+use natcoord::{Constraints, Model, NB};
+
+/// Frames per batch (one per lane).
+pub const LANES: usize = 16;
+
+type V = [f64; LANES];
+const ZERO: V = [0.0; LANES];
+
+/// Per-thread buffers of the lane solver (one batch of [`LANES`] frames).
+#[derive(Clone)]
+pub struct LaneWorkspace {
+    sym: SparseSymbolic,
+    n: usize,
+    m: usize,
+    /// C(0) in the banded row order.
+    c0: Vec<f64>,
+    /// Banded row of each Jacobian-plan target, and the coordinate its 3-block multiplies.
+    tgt_row: Vec<usize>,
+    tgt_coord: Vec<usize>,
+    /// Start of each row of the packed envelope of G / L.
+    env_ptr: Vec<usize>,
+    jv: Vec<V>,
+    y: Vec<V>,
+    g: Vec<V>,
+    gdiag: Vec<V>,
+    dinv: Vec<V>,
+    rhs: Vec<V>,
+    rhs_saved: Vec<V>,
+    qd_rhs: Vec<V>,
+    z: Vec<V>,
+    q: Vec<V>,
+    q_prev: Vec<V>,
+    q_chord: Vec<V>,
+    xd: Vec<V>,
+    xdd: Vec<V>,
+}
+
+impl LaneWorkspace {
+    /// A lane workspace for `model` (symbolic analysis included).
+    pub fn new(model: &Model) -> LaneWorkspace {
+        let sym = SparseSymbolic::new(model);
+        let (n, m) = (model.n_coords(), model.n_constraints());
+        let mut c_at_zero = vec![0.0; m];
+        model.eval(&vec![0.0; n], &mut c_at_zero);
+        let c0: Vec<f64> = sym.perm.iter().map(|&r| c_at_zero[r]).collect();
+        let mut tgt_row = vec![0; sym.tgt_off.len()];
+        let mut tgt_coord = vec![0; sym.tgt_off.len()];
+        for i in 0..m {
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                for (t, &o) in sym.tgt_off.iter().enumerate() {
+                    if o / NB == p {
+                        tgt_row[t] = i;
+                        tgt_coord[t] = NB * sym.pair_body[p] + o % NB;
+                    }
+                }
+            }
+        }
+        let mut env_ptr = Vec::with_capacity(m + 1);
+        let mut len = 0;
+        for i in 0..m {
+            env_ptr.push(len);
+            len += i + 1 - sym.first[i];
+        }
+        env_ptr.push(len);
+        let np = sym.n_pairs();
+        LaneWorkspace {
+            n,
+            m,
+            c0,
+            tgt_row,
+            tgt_coord,
+            env_ptr,
+            jv: vec![ZERO; NB * np],
+            y: vec![ZERO; NB * np],
+            g: vec![ZERO; len],
+            gdiag: vec![ZERO; m],
+            dinv: vec![ZERO; m],
+            rhs: vec![ZERO; m],
+            rhs_saved: vec![ZERO; m],
+            qd_rhs: vec![ZERO; m],
+            z: vec![ZERO; m],
+            q: vec![ZERO; n],
+            q_prev: vec![ZERO; n],
+            q_chord: vec![ZERO; n],
+            xd: vec![ZERO; n],
+            xdd: vec![ZERO; n],
+            sym,
+        }
+    }
+
+    /// Number of coordinates n.
+    pub fn n_coords(&self) -> usize {
+        self.n
+    }
+}
+
+/// acc ← acc − a·b lane by lane (a separate multiply and subtract, never fused).
+#[inline(always)]
+fn mul_sub(acc: &mut V, a: &V, b: &V) {
+    for l in 0..LANES {
+        acc[l] -= a[l] * b[l];
+    }
+}
+
+/// Loads `k ≤ LANES` frames (frame-major, n each) into lanes; missing lanes repeat frame 0.
+#[inline(always)]
+fn load(dst: &mut [V], src: &[f64], n: usize, k: usize) {
+    for (i, d) in dst.iter_mut().enumerate().take(n) {
+        for l in 0..LANES {
+            d[l] = src[(if l < k { l } else { 0 }) * n + i];
+        }
+    }
+}
+
+#[inline(always)]
+fn store_lane(src: &[V], dst: &mut [f64], l: usize) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = s[l];
+    }
+}
+
+#[inline(always)]
+fn lane_finite(x: &[V], l: usize) -> bool {
+    x.iter().all(|v| v[l].is_finite())
+}
+
+/// NaN-propagating max |x| of lane l.
+#[inline(always)]
+fn lane_max_abs(x: &[V], l: usize) -> f64 {
+    let mut m = 0.0f64;
+    for v in x {
+        let a = v[l].abs();
+        if a.is_nan() {
+            return f64::NAN;
+        }
+        if a > m {
+            m = a;
+        }
+    }
+    m
+}
+
+impl LaneWorkspace {
+    /// The Jacobian plan evaluated at the lanes of `x` into `self.jv` (all 3-blocks).
+    #[inline(always)]
+    fn jacobian_at(&mut self, from_q: bool) {
+        let sym = &self.sym;
+        let x = if from_q { &self.q } else { &self.xd };
+        for t in 0..sym.tgt_off.len() {
+            let k = sym.tgt_const[t];
+            let mut v = [[k[0]; LANES], [k[1]; LANES], [k[2]; LANES]];
+            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+                let (a, s) = (sym.term_coef[e], sym.term_src[e]);
+                for (d, vd) in v.iter_mut().enumerate() {
+                    let xs = &x[s + d];
+                    for l in 0..LANES {
+                        vd[l] += a * xs[l];
+                    }
+                }
+            }
+            let o = sym.tgt_off[t];
+            self.jv[o..o + 3].copy_from_slice(&v);
+        }
+    }
+
+    /// rhs ← C(q) (banded order) by the mid-point rule, without touching `jv`.
+    #[inline(always)]
+    fn eval_c(&mut self) {
+        let sym = &self.sym;
+        for (r, c) in self.rhs.iter_mut().zip(&self.c0) {
+            *r = [*c; LANES];
+        }
+        let q = &self.q;
+        for t in 0..sym.tgt_off.len() {
+            let k = sym.tgt_const[t];
+            // ½(J(q) + J(0)) for this 3-block = k + ½ Σ α q_s
+            let mut v = [[k[0]; LANES], [k[1]; LANES], [k[2]; LANES]];
+            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+                let (a, s) = (0.5 * sym.term_coef[e], sym.term_src[e]);
+                for (d, vd) in v.iter_mut().enumerate() {
+                    let xs = &q[s + d];
+                    for l in 0..LANES {
+                        vd[l] += a * xs[l];
+                    }
+                }
+            }
+            let c = self.tgt_coord[t];
+            let r = &mut self.rhs[self.tgt_row[t]];
+            for (d, vd) in v.iter().enumerate() {
+                let qc = &q[c + d];
+                for l in 0..LANES {
+                    r[l] += vd[l] * qc[l];
+                }
+            }
+        }
+    }
+
+    /// qd_rhs ← Q_d(q̇) = −(J(q̇) − J(0)) q̇ for q̇ in `self.xd` (banded order).
+    #[inline(always)]
+    fn eval_qd(&mut self) {
+        let sym = &self.sym;
+        self.qd_rhs.fill(ZERO);
+        let x = &self.xd;
+        for t in 0..sym.tgt_off.len() {
+            let mut v = [ZERO; 3];
+            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+                let (a, s) = (sym.term_coef[e], sym.term_src[e]);
+                for (d, vd) in v.iter_mut().enumerate() {
+                    let xs = &x[s + d];
+                    for l in 0..LANES {
+                        vd[l] += a * xs[l];
+                    }
+                }
+            }
+            let c = self.tgt_coord[t];
+            let r = &mut self.qd_rhs[self.tgt_row[t]];
+            for (d, vd) in v.iter().enumerate() {
+                mul_sub(r, vd, &x[c + d]);
+            }
+        }
+    }
+
+    /// C_q and Y = W⁻¹C_qᵀ at the lanes of `self.q`, G in the envelope, its Cholesky
+    /// factor in place. Returns, per lane, whether G was numerically regular.
+    #[inline(always)]
+    fn factor(&mut self, metric: &Metric, rank_tolerance: f64) -> [bool; LANES] {
+        self.jacobian_at(true);
+        let sym = &self.sym;
+        let m = self.m;
+        // ---- Y per pair
+        let mut diag = true;
+        for (p, &b) in sym.pair_body.iter().enumerate() {
+            let cp = &self.jv[NB * p..NB * p + NB];
+            let yp = &mut self.y[NB * p..NB * p + NB];
+            if metric.is_identity() {
+                yp.copy_from_slice(cp);
+            } else if let Some(k) = metric.kron_inverse(b) {
+                let kdiag = (0..4).all(|a| (0..4).all(|c| a == c || k[4 * a + c] == 0.0));
+                if kdiag {
+                    for a in 0..4 {
+                        let kaa = k[5 * a];
+                        for d in 0..3 {
+                            for l in 0..LANES {
+                                yp[3 * a + d][l] = kaa * cp[3 * a + d][l];
+                            }
+                        }
+                    }
+                } else {
+                    diag = false;
+                    yp.fill(ZERO);
+                    let mut bits = sym.pair_mask[p];
+                    while bits != 0 {
+                        let beta = bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        for a in 0..4 {
+                            let kab = k[4 * a + beta];
+                            if kab == 0.0 {
+                                continue;
+                            }
+                            for d in 0..3 {
+                                let c = cp[3 * beta + d];
+                                let yv = &mut yp[3 * a + d];
+                                for l in 0..LANES {
+                                    yv[l] += kab * c[l];
+                                }
+                            }
+                        }
+                    }
+                }
+            } else {
+                diag = false;
+                let blk = metric.winv_block(b);
+                for (i, yi) in yp.iter_mut().enumerate() {
+                    let mut acc = ZERO;
+                    for (j, cj) in cp.iter().enumerate() {
+                        let w = blk[i * NB + j];
+                        for l in 0..LANES {
+                            acc[l] += w * cj[l];
+                        }
+                    }
+                    *yi = acc;
+                }
+            }
+        }
+        // ---- G in the packed envelope
+        for i in 0..m {
+            let base = self.env_ptr[i];
+            let fi = sym.first[i];
+            self.g[base..self.env_ptr[i + 1]].fill(ZERO);
+            for e in sym.g_ptr[i]..sym.g_ptr[i + 1] {
+                let mut acc = ZERO;
+                for &(pa, pb) in &sym.g_pp[sym.g_pp_ptr[e]..sym.g_pp_ptr[e + 1]] {
+                    let mut bits = sym.pair_mask[pa];
+                    if diag {
+                        bits &= sym.pair_mask[pb];
+                    }
+                    while bits != 0 {
+                        let o = 3 * bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        for d in 0..3 {
+                            let (c, y) = (&self.jv[NB * pa + o + d], &self.y[NB * pb + o + d]);
+                            for l in 0..LANES {
+                                acc[l] += c[l] * y[l];
+                            }
+                        }
+                    }
+                }
+                self.g[base + sym.g_col[e] - fi] = acc;
+            }
+            self.gdiag[i] = self.g[base + i - fi];
+        }
+        // ---- envelope Cholesky, row by row
+        let mut ok = [true; LANES];
+        for i in 0..m {
+            let fi = sym.first[i];
+            let bi = self.env_ptr[i];
+            for j in fi..i {
+                let fj = sym.first[j];
+                let bj = self.env_ptr[j];
+                let k0 = fi.max(fj);
+                let mut s = self.g[bi + j - fi];
+                for k in k0..j {
+                    let (a, b) = (self.g[bi + k - fi], self.g[bj + k - fj]);
+                    mul_sub(&mut s, &a, &b);
+                }
+                let dj = self.dinv[j];
+                for l in 0..LANES {
+                    s[l] *= dj[l];
+                }
+                self.g[bi + j - fi] = s;
+            }
+            let mut d = self.g[bi + i - fi];
+            for k in fi..i {
+                let a = self.g[bi + k - fi];
+                mul_sub(&mut d, &a, &a);
+            }
+            let gd = self.gdiag[i];
+            let mut li = ZERO;
+            let mut di = ZERO;
+            for l in 0..LANES {
+                let good = d[l] > rank_tolerance * gd[l] && d[l].is_finite();
+                ok[l] &= good;
+                // a failed lane continues on a harmless pivot; its result is not used
+                let dl = if good { d[l] } else { 1.0 };
+                li[l] = dl.sqrt();
+                di[l] = 1.0 / li[l];
+            }
+            self.g[bi + i - fi] = li;
+            self.dinv[i] = di;
+        }
+        ok
+    }
+
+    /// rhs ← C_q x (banded order) for x = q̇ (`which` = 1) or q̈ (2).
+    #[inline(always)]
+    fn jacobian_mul(&mut self, which: u8) {
+        let sym = &self.sym;
+        let x = if which == 1 { &self.xd } else { &self.xdd };
+        for i in 0..self.m {
+            let mut acc = ZERO;
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                let o = NB * sym.pair_body[p];
+                for k in 0..NB {
+                    let (c, xv) = (&self.jv[NB * p + k], &x[o + k]);
+                    for l in 0..LANES {
+                        acc[l] += c[l] * xv[l];
+                    }
+                }
+            }
+            self.rhs[i] = acc;
+        }
+    }
+
+    /// x ← x − Yᵀ G⁻¹ rhs on the lanes in `mask` (the others are left exactly as they are);
+    /// x = q (`which` = 0), q̇ (1) or q̈ (2).
+    #[inline(always)]
+    fn correct(&mut self, which: u8, mask: [bool; LANES]) {
+        let sym = &self.sym;
+        let m = self.m;
+        let z = &mut self.z;
+        z.copy_from_slice(&self.rhs);
+        for i in 0..m {
+            let fi = sym.first[i];
+            let bi = self.env_ptr[i];
+            let mut s = z[i];
+            for k in fi..i {
+                mul_sub(&mut s, &self.g[bi + k - fi], &z[k]);
+            }
+            let d = self.dinv[i];
+            for l in 0..LANES {
+                s[l] *= d[l];
+            }
+            z[i] = s;
+        }
+        for i in (0..m).rev() {
+            let fi = sym.first[i];
+            let bi = self.env_ptr[i];
+            let d = self.dinv[i];
+            let mut zi = z[i];
+            for l in 0..LANES {
+                zi[l] *= d[l];
+            }
+            z[i] = zi;
+            for k in fi..i {
+                let lk = self.g[bi + k - fi];
+                mul_sub(&mut z[k], &lk, &zi);
+            }
+        }
+        let x = match which {
+            0 => &mut self.q,
+            1 => &mut self.xd,
+            _ => &mut self.xdd,
+        };
+        for i in 0..m {
+            let mut lam = z[i];
+            for l in 0..LANES {
+                if !mask[l] {
+                    lam[l] = 0.0;
+                }
+            }
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                let o = NB * sym.pair_body[p];
+                for k in 0..NB {
+                    mul_sub(&mut x[o + k], &lam, &self.y[NB * p + k]);
+                }
+            }
+        }
+    }
+}
+
+/// Whether the AVX2 + FMA build of the lane kernels can run here (checked once, cached by
+/// std). The two builds give bit-identical results: every operation is element-wise across
+/// lanes, and no multiply-add is fused (Rust never contracts `a * b + c` on its own), so only
+/// the vector width differs.
+#[cfg(target_arch = "x86_64")]
+fn avx2_available() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// Whether the lane kernels run in their AVX2 build on this machine (x86-64 with AVX2 and
+/// FMA); otherwise the baseline (SSE2 on x86-64) build runs.
+pub fn uses_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        avx2_available()
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+fn bad(status: FrameStatus, before: f64) -> FrameReport {
+    FrameReport {
+        status,
+        iterations: 0,
+        max_violation_before: before,
+        max_violation_after: before,
+    }
+}
+
+/// Position projection of up to [`LANES`] frames at once (`q`: k frames × n, frame-major,
+/// k = `reports.len()` ≤ [`LANES`]); the same iteration, stopping rule and statuses as
+/// [`project_position_frame`](crate::project_position_frame), lane by lane.
+///
+/// # Panics
+/// If `reports.len()` is 0 or more than [`LANES`], or `q` is shorter than k × n.
+pub fn project_position_lanes(
+    metric: &Metric,
+    settings: &ProjectionSettings,
+    q: &mut [f64],
+    reports: &mut [FrameReport],
+    ws: &mut LaneWorkspace,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_available() {
+        #[allow(unsafe_code)]
+        // SAFETY: `position_lanes_avx2` only requires the CPU features AVX2 and FMA, which
+        // `avx2_available` has just detected at run time. Its body is safe Rust.
+        unsafe {
+            return position_lanes_avx2(metric, settings, q, reports, ws);
+        }
+    }
+    position_lanes(metric, settings, q, reports, ws)
+}
+
+/// [`project_position_lanes`] always in the baseline build (SSE2 on x86-64), whatever the
+/// CPU: for comparisons and tests of the run-time dispatch.
+pub fn project_position_lanes_baseline(
+    metric: &Metric,
+    settings: &ProjectionSettings,
+    q: &mut [f64],
+    reports: &mut [FrameReport],
+    ws: &mut LaneWorkspace,
+) {
+    position_lanes(metric, settings, q, reports, ws)
+}
+
+/// [`position_lanes`] compiled for AVX2 + FMA (selected at run time).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn position_lanes_avx2(
+    metric: &Metric,
+    settings: &ProjectionSettings,
+    q: &mut [f64],
+    reports: &mut [FrameReport],
+    ws: &mut LaneWorkspace,
+) {
+    position_lanes(metric, settings, q, reports, ws)
+}
+
+#[inline(always)]
+fn position_lanes(
+    metric: &Metric,
+    settings: &ProjectionSettings,
+    q: &mut [f64],
+    reports: &mut [FrameReport],
+    ws: &mut LaneWorkspace,
+) {
+    let n = ws.n;
+    let k = reports.len();
+    assert!(
+        (1..=LANES).contains(&k) && q.len() >= k * n,
+        "project_position_lanes: 1 to {LANES} frames of {n} coordinates expected"
+    );
+    load(&mut ws.q, q, n, k);
+    let mut active = [false; LANES];
+    let mut before = [f64::NAN; LANES];
+    ws.eval_c();
+    for l in 0..k {
+        if !lane_finite(&ws.q, l) {
+            reports[l] = bad(FrameStatus::NonFinite, f64::NAN);
+            continue;
+        }
+        before[l] = lane_max_abs(&ws.rhs, l);
+        if !before[l].is_finite() {
+            reports[l] = bad(FrameStatus::NonFinite, before[l]);
+            continue;
+        }
+        active[l] = true;
+    }
+    let mut viol = before;
+    let mut iterations = [0usize; LANES];
+    let finish = |l: usize, status: FrameStatus, it: usize, v: f64| FrameReport {
+        status,
+        iterations: it,
+        max_violation_before: before[l],
+        max_violation_after: v,
+    };
+    loop {
+        for l in 0..k {
+            if !active[l] {
+                continue;
+            }
+            let status = if viol[l] < settings.tolerance {
+                Some(FrameStatus::Converged)
+            } else if iterations[l] >= settings.max_iterations {
+                Some(FrameStatus::MaxIterations)
+            } else {
+                None
+            };
+            if let Some(s) = status {
+                reports[l] = finish(l, s, iterations[l], viol[l]);
+                store_lane(&ws.q, &mut q[l * n..(l + 1) * n], l);
+                active[l] = false;
+            }
+        }
+        if !active.iter().any(|&a| a) {
+            break;
+        }
+        let ok = ws.factor(metric, settings.rank_tolerance);
+        for l in 0..k {
+            if active[l] && !ok[l] {
+                reports[l] = finish(l, FrameStatus::RankDeficient, iterations[l], viol[l]);
+                store_lane(&ws.q, &mut q[l * n..(l + 1) * n], l);
+                active[l] = false;
+            }
+        }
+        if !active.iter().any(|&a| a) {
+            break;
+        }
+        ws.q_prev.copy_from_slice(&ws.q);
+        // rhs holds C(q) of every lane
+        ws.correct(0, active);
+        for l in 0..k {
+            if active[l] {
+                iterations[l] += 1;
+            }
+        }
+        ws.eval_c();
+        let mut v = [f64::NAN; LANES];
+        for l in 0..k {
+            if active[l] {
+                v[l] = lane_max_abs(&ws.rhs, l);
+            }
+        }
+        // chord corrections with the same factorisation; one that does not reduce max|C|
+        // is undone and ends that lane's chords
+        let mut chording = active;
+        for _ in 0..settings.chord_steps {
+            for l in 0..k {
+                if chording[l] && (!(v[l] >= settings.tolerance) || !lane_finite(&ws.q, l)) {
+                    chording[l] = false;
+                }
+            }
+            if !chording.iter().any(|&c| c) {
+                break;
+            }
+            ws.q_chord.copy_from_slice(&ws.q);
+            ws.rhs_saved.copy_from_slice(&ws.rhs);
+            ws.correct(0, chording);
+            ws.eval_c();
+            for l in 0..k {
+                if !chording[l] {
+                    continue;
+                }
+                let vn = lane_max_abs(&ws.rhs, l);
+                if vn < v[l] {
+                    v[l] = vn;
+                } else {
+                    for (qi, qc) in ws.q.iter_mut().zip(&ws.q_chord) {
+                        qi[l] = qc[l];
+                    }
+                    for (ri, rs) in ws.rhs.iter_mut().zip(&ws.rhs_saved) {
+                        ri[l] = rs[l];
+                    }
+                    chording[l] = false;
+                }
+            }
+        }
+        for l in 0..k {
+            if !active[l] {
+                continue;
+            }
+            if !v[l].is_finite() || !lane_finite(&ws.q, l) {
+                store_lane(&ws.q_prev, &mut q[l * n..(l + 1) * n], l);
+                reports[l] = finish(l, FrameStatus::NonFinite, iterations[l], v[l]);
+                active[l] = false;
+            } else {
+                viol[l] = v[l];
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn linear_report(before: f64, after: f64) -> FrameReport {
+    FrameReport {
+        status: if after.is_finite() {
+            FrameStatus::Converged
+        } else {
+            FrameStatus::NonFinite
+        },
+        iterations: 1,
+        max_violation_before: before,
+        max_violation_after: after,
+    }
+}
+
+/// Velocity then acceleration projection (eq. 21, 22) of up to [`LANES`] frames at once,
+/// one factorisation per frame; the same results and statuses as
+/// [`project_rates_frame`](crate::project_rates_frame), lane by lane.
+///
+/// # Panics
+/// If `reports.len()` is 0 or more than [`LANES`], or a slice is shorter than k × n.
+#[allow(clippy::too_many_arguments)]
+pub fn project_rates_lanes(
+    metric: &Metric,
+    rank_tolerance: f64,
+    q: &[f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    reports: &mut [RatesReport],
+    ws: &mut LaneWorkspace,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_available() {
+        #[allow(unsafe_code)]
+        // SAFETY: `rates_lanes_avx2` only requires AVX2 and FMA, detected just now; its body
+        // is safe Rust.
+        unsafe {
+            return rates_lanes_avx2(metric, rank_tolerance, q, qd, qdd, reports, ws);
+        }
+    }
+    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+}
+
+/// [`project_rates_lanes`] always in the baseline build (see
+/// [`project_position_lanes_baseline`]).
+#[allow(clippy::too_many_arguments)]
+pub fn project_rates_lanes_baseline(
+    metric: &Metric,
+    rank_tolerance: f64,
+    q: &[f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    reports: &mut [RatesReport],
+    ws: &mut LaneWorkspace,
+) {
+    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+}
+
+/// [`rates_lanes`] compiled for AVX2 + FMA (selected at run time).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn rates_lanes_avx2(
+    metric: &Metric,
+    rank_tolerance: f64,
+    q: &[f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    reports: &mut [RatesReport],
+    ws: &mut LaneWorkspace,
+) {
+    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn rates_lanes(
+    metric: &Metric,
+    rank_tolerance: f64,
+    q: &[f64],
+    qd: &mut [f64],
+    qdd: &mut [f64],
+    reports: &mut [RatesReport],
+    ws: &mut LaneWorkspace,
+) {
+    let n = ws.n;
+    let k = reports.len();
+    assert!(
+        (1..=LANES).contains(&k) && q.len() >= k * n && qd.len() >= k * n && qdd.len() >= k * n,
+        "project_rates_lanes: 1 to {LANES} frames of {n} coordinates expected"
+    );
+    load(&mut ws.q, q, n, k);
+    load(&mut ws.xd, qd, n, k);
+    load(&mut ws.xdd, qdd, n, k);
+    let mut valid = [false; LANES];
+    let both = |r: FrameReport| RatesReport {
+        velocity: r,
+        acceleration: r,
+    };
+    for l in 0..k {
+        if !lane_finite(&ws.xd, l) || !lane_finite(&ws.xdd, l) || !lane_finite(&ws.q, l) {
+            reports[l] = both(bad(FrameStatus::NonFinite, f64::NAN));
+        } else {
+            valid[l] = true;
+        }
+    }
+    if !valid.iter().any(|&v| v) {
+        return;
+    }
+    let ok = ws.factor(metric, rank_tolerance);
+    for l in 0..k {
+        if valid[l] && !ok[l] {
+            reports[l] = both(bad(FrameStatus::RankDeficient, f64::NAN));
+            valid[l] = false;
+        }
+    }
+    if !valid.iter().any(|&v| v) {
+        return;
+    }
+    // velocities (eq. 21)
+    ws.jacobian_mul(1);
+    let vb: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
+    ws.correct(1, valid);
+    ws.jacobian_mul(1);
+    let mut vel = [None; LANES];
+    for l in 0..k {
+        if valid[l] {
+            vel[l] = Some(linear_report(vb[l], lane_max_abs(&ws.rhs, l)));
+        }
+    }
+    // accelerations (eq. 22) with Q_d(q, q̇*)
+    ws.eval_qd();
+    ws.jacobian_mul(2);
+    sub_qd(ws);
+    let ab: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
+    ws.correct(2, valid);
+    ws.jacobian_mul(2);
+    sub_qd(ws);
+    for l in 0..k {
+        if let Some(v) = vel[l] {
+            reports[l] = RatesReport {
+                velocity: v,
+                acceleration: linear_report(ab[l], lane_max_abs(&ws.rhs, l)),
+            };
+            store_lane(&ws.xd, &mut qd[l * n..(l + 1) * n], l);
+            store_lane(&ws.xdd, &mut qdd[l * n..(l + 1) * n], l);
+        }
+    }
+}
+
+#[inline(always)]
+fn sub_qd(ws: &mut LaneWorkspace) {
+    for (r, d) in ws.rhs.iter_mut().zip(&ws.qd_rhs) {
+        for l in 0..LANES {
+            r[l] -= d[l];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> Model {
+        let p = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../examples/four_dof/model.json"
+        );
+        natcoord::Model::from_file(p).expect("model")
+    }
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn constraints_and_qd_from_the_plan_equal_the_models() {
+        let model = model();
+        let (n, m) = (model.n_coords(), model.n_constraints());
+        let mut ws = LaneWorkspace::new(&model);
+        let mut seed = 7u64;
+        let q: Vec<f64> = (0..LANES * n).map(|_| lcg(&mut seed)).collect();
+        let qd: Vec<f64> = (0..LANES * n).map(|_| 3.0 * lcg(&mut seed)).collect();
+        load(&mut ws.q, &q, n, LANES);
+        load(&mut ws.xd, &qd, n, LANES);
+        ws.eval_c();
+        ws.eval_qd();
+        let mut c = vec![0.0; m];
+        let mut d = vec![0.0; m];
+        for l in 0..LANES {
+            model.eval(&q[l * n..(l + 1) * n], &mut c);
+            model.qd_rhs(&q[l * n..(l + 1) * n], &qd[l * n..(l + 1) * n], &mut d);
+            for (i, &r) in ws.sym.perm.iter().enumerate() {
+                assert!((ws.rhs[i][l] - c[r]).abs() < 1e-13, "C row {r}");
+                assert!((ws.qd_rhs[i][l] - d[r]).abs() < 1e-12, "Q_d row {r}");
+            }
+        }
+    }
+}

@@ -1,0 +1,199 @@
+//! The lane solver (several frames per SIMD lane batch) against the one-frame solver, and
+//! the independence of lanes.
+
+mod common;
+use projection::*;
+
+const N: usize = 48;
+
+fn kinds() -> Vec<MetricKind> {
+    vec![
+        MetricKind::Identity,
+        MetricKind::Unit { ell: 0.1 },
+        MetricKind::Mass,
+        MetricKind::Markers {
+            regularization: DEFAULT_MARKER_REGULARIZATION,
+        },
+    ]
+}
+
+#[test]
+fn lanes_equal_the_one_frame_solver_for_every_metric() {
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.005, 5);
+    let frames = q0.len() / N;
+    for kind in kinds() {
+        let metric = Metric::new(&model, &kind).expect("metric");
+        let s = ProjectionSettings {
+            metric: kind.clone(),
+            ..Default::default()
+        };
+        // one frame at a time
+        let mut q1 = q0.clone();
+        let mut ws = Workspace::new(&model);
+        let r1: Vec<FrameReport> = q1
+            .chunks_mut(N)
+            .map(|f| project_position_frame(&model, &metric, &s, f, &mut ws))
+            .collect();
+        // LANES at a time, the last batch partial (201 frames)
+        let mut q4 = q0.clone();
+        let mut lw = LaneWorkspace::new(&model);
+        let mut r4 = vec![r1[0]; frames];
+        for (qb, rb) in q4.chunks_mut(N * LANES).zip(r4.chunks_mut(LANES)) {
+            project_position_lanes(&metric, &s, qb, rb, &mut lw);
+        }
+        for (f, (a, b)) in r1.iter().zip(&r4).enumerate() {
+            assert_eq!(a.status, b.status, "{kind:?} frame {f}");
+            assert!(
+                b.max_violation_after < s.tolerance,
+                "{kind:?} frame {f}: {b:?}"
+            );
+            assert!((a.max_violation_before - b.max_violation_before).abs() < 1e-14);
+        }
+        let d = common::max_abs(&q1.iter().zip(&q4).map(|(a, b)| a - b).collect::<Vec<_>>());
+        assert!(d < 1e-12, "{kind:?}: positions differ by {d:e}");
+        // rates: compare with project_rates_frame
+        let qd0: Vec<f64> = (0..q1.len())
+            .map(|i| ((i % 11) as f64 - 5.0) * 0.07)
+            .collect();
+        let qdd0: Vec<f64> = (0..q1.len())
+            .map(|i| ((i % 13) as f64 - 6.0) * 0.9)
+            .collect();
+        let (mut v1, mut a1) = (qd0.clone(), qdd0.clone());
+        let rr1: Vec<RatesReport> = (0..frames)
+            .map(|f| {
+                let s = f * N..(f + 1) * N;
+                project_rates_frame(
+                    &model,
+                    &metric,
+                    &q1[s.clone()],
+                    &mut v1[s.clone()],
+                    &mut a1[s],
+                    &mut ws,
+                )
+            })
+            .collect();
+        let (mut v4, mut a4) = (qd0.clone(), qdd0.clone());
+        let mut rr4 = vec![rr1[0]; frames];
+        let b = N * LANES;
+        for (((qf, v), a), r) in q1
+            .chunks(b)
+            .zip(v4.chunks_mut(b))
+            .zip(a4.chunks_mut(b))
+            .zip(rr4.chunks_mut(LANES))
+        {
+            project_rates_lanes(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, r, &mut lw);
+        }
+        for (x, y) in rr1.iter().zip(&rr4) {
+            assert_eq!(x.velocity.status, y.velocity.status);
+            assert_eq!(x.acceleration.status, y.acceleration.status);
+            assert!(y.velocity.max_violation_after < 1e-9);
+            assert!(y.acceleration.max_violation_after < 1e-9);
+        }
+        let dv = common::max_abs(&v1.iter().zip(&v4).map(|(a, b)| a - b).collect::<Vec<_>>());
+        let da = common::max_abs(&a1.iter().zip(&a4).map(|(a, b)| a - b).collect::<Vec<_>>());
+        // rounding only: the sums run in another order (|q̇| ≲ 0.4, |q̈| ≲ 6 here)
+        assert!(
+            dv < 1e-10 && da < 1e-9,
+            "{kind:?}: rates differ by {dv:e}, {da:e}"
+        );
+    }
+}
+
+#[test]
+fn a_bad_frame_in_a_batch_leaves_the_other_lanes_bit_for_bit_unchanged() {
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.003, 9);
+    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
+    let s = ProjectionSettings::default();
+    let mut lw = LaneWorkspace::new(&model);
+    let good: Vec<f64> = q0[..LANES * N].to_vec();
+    let mut clean = good.clone();
+    let mut rc = vec![
+        FrameReport {
+            status: FrameStatus::NonFinite,
+            iterations: 0,
+            max_violation_before: 0.0,
+            max_violation_after: 0.0
+        };
+        LANES
+    ];
+    project_position_lanes(&metric, &s, &mut clean, &mut rc, &mut lw);
+    // lane 1: a NaN; lane 2 (if any): B3 collapsed to a point (rank deficient)
+    let mut bad = good.clone();
+    bad[N + 7] = f64::NAN;
+    if LANES > 2 {
+        bad[2 * N + 24..2 * N + 36].fill(0.0);
+    }
+    let mut rb = rc.clone();
+    project_position_lanes(&metric, &s, &mut bad, &mut rb, &mut lw);
+    assert_eq!(rb[1].status, FrameStatus::NonFinite);
+    assert!(bad[N + 7].is_nan(), "a non-finite frame is left as it was");
+    if LANES > 2 {
+        assert_eq!(rb[2].status, FrameStatus::RankDeficient);
+        assert!(bad[2 * N + 24..2 * N + 36].iter().all(|&v| v == 0.0));
+    }
+    for l in [0, LANES - 1] {
+        assert_eq!(rb[l], rc[l], "lane {l}");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&bad[l * N..(l + 1) * N]),
+            bits(&clean[l * N..(l + 1) * N])
+        );
+    }
+}
+
+#[test]
+fn the_avx2_and_baseline_builds_agree_bit_for_bit() {
+    // Only meaningful where the AVX2 build runs; elsewhere both calls are the same code.
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.004, 13);
+    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
+    let s = ProjectionSettings::default();
+    let mut lw = LaneWorkspace::new(&model);
+    let frames = q0.len() / N;
+    let rep0 = FrameReport {
+        status: FrameStatus::NonFinite,
+        iterations: 0,
+        max_violation_before: 0.0,
+        max_violation_after: 0.0,
+    };
+    let run = |baseline: bool, lw: &mut LaneWorkspace| {
+        let mut q = q0.clone();
+        let mut r = vec![rep0; frames];
+        let mut qd: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
+        let mut qdd: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
+        let mut rr = vec![
+            RatesReport {
+                velocity: rep0,
+                acceleration: rep0
+            };
+            frames
+        ];
+        let b = N * LANES;
+        for (qb, rb) in q.chunks_mut(b).zip(r.chunks_mut(LANES)) {
+            if baseline {
+                project_position_lanes_baseline(&metric, &s, qb, rb, lw);
+            } else {
+                project_position_lanes(&metric, &s, qb, rb, lw);
+            }
+        }
+        for (((qf, v), a), rb) in q
+            .chunks(b)
+            .zip(qd.chunks_mut(b))
+            .zip(qdd.chunks_mut(b))
+            .zip(rr.chunks_mut(LANES))
+        {
+            if baseline {
+                project_rates_lanes_baseline(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rb, lw);
+            } else {
+                project_rates_lanes(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rb, lw);
+            }
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (bits(&q), bits(&qd), bits(&qdd), r, rr)
+    };
+    let a = run(true, &mut lw);
+    let b = run(false, &mut lw);
+    assert!(a == b, "the two builds differ");
+}
