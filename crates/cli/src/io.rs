@@ -329,8 +329,6 @@ pub fn load_trial(
     })
 }
 
-/// Appends the shortest exact representation of `v` (empty for NaN: a gap) without an
-/// allocation per value.
 /// Writes a comma-separated table (one header row) whole, refusing to overwrite `inputs`.
 /// Non-finite values are written as empty fields.
 pub fn write_csv(
@@ -339,21 +337,42 @@ pub fn write_csv(
     rows: &[Vec<f64>],
     inputs: &[&Path],
 ) -> anyhow::Result<()> {
+    write_csv_rows(path, header, rows.len(), inputs, |k, row| {
+        row.extend_from_slice(&rows[k])
+    })
+}
+
+/// Rows per block formatted by one task in [`write_csv_rows`].
+const CSV_BLOCK: usize = 256;
+
+/// [`write_csv`] with row k produced by `fill(k, row)` (row empty on entry): blocks of rows
+/// are generated and formatted in parallel (rayon) with the shortest round-trip decimal
+/// (NaN as an empty field), then written in order into the temporary file — no table of
+/// rows and no single string of the whole file is built.
+pub fn write_csv_rows<F>(
+    path: &Path,
+    header: &[String],
+    n_rows: usize,
+    inputs: &[&Path],
+    fill: F,
+) -> anyhow::Result<()>
+where
+    F: Fn(usize, &mut Vec<f64>) + Sync,
+{
     formats::ensure_not_input(path, inputs)?;
-    let mut s = String::with_capacity(rows.len() * header.len() * 20 + 256);
-    s.push_str(&header.join(","));
-    s.push('\n');
-    // Blocks of rows are formatted in parallel (rayon) and appended in order.
-    let blocks: Vec<String> = rows
-        .par_chunks(256)
-        .map(|block| {
-            let mut b = String::with_capacity(block.len() * header.len() * 20);
-            for r in block {
-                for (i, v) in r.iter().enumerate() {
+    let starts: Vec<usize> = (0..n_rows).step_by(CSV_BLOCK).collect();
+    let blocks: Vec<String> = starts
+        .par_iter()
+        .map(|&k0| {
+            let mut b = String::with_capacity(CSV_BLOCK * header.len() * 20);
+            let mut row = Vec::with_capacity(header.len());
+            for k in k0..(k0 + CSV_BLOCK).min(n_rows) {
+                row.clear();
+                fill(k, &mut row);
+                for (i, v) in row.iter().enumerate() {
                     if i > 0 {
                         b.push(',');
                     }
-                    // shortest round-trip decimal; NaN as an empty field
                     formats::number::push_number(&mut b, *v);
                 }
                 b.push('\n');
@@ -361,10 +380,41 @@ pub fn write_csv(
             b
         })
         .collect();
-    for b in &blocks {
-        s.push_str(b);
-    }
-    write_text(path, &s, inputs)
+    let head = header.join(",") + "\n";
+    formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
+        let err = |e: std::io::Error| formats::FormatError::Invalid {
+            file: path.display().to_string(),
+            message: format!("cannot write: {e}"),
+        };
+        w.write_all(head.as_bytes()).map_err(err)?;
+        for b in &blocks {
+            w.write_all(b.as_bytes()).map_err(err)?;
+        }
+        Ok(())
+    })
+    .map_err(flat)
+}
+
+/// Writes the kinematics table of `kin` (layout of `truth_natural.csv`,
+/// [`natcoord::natural_csv_header`]) without building its rows first.
+pub fn write_kinematics_csv(
+    path: &Path,
+    model: &Model,
+    time: &[f64],
+    kin: &Kinematics,
+    inputs: &[&Path],
+) -> anyhow::Result<()> {
+    let n = model.n_coords();
+    let header = natcoord::natural_csv_header(model);
+    write_csv_rows(path, &header, time.len(), inputs, |k, row| {
+        row.push(time[k]);
+        for b in 0..n / natcoord::NB {
+            let r = k * n + natcoord::NB * b..k * n + natcoord::NB * (b + 1);
+            row.extend_from_slice(&kin.q[r.clone()]);
+            row.extend_from_slice(&kin.qd[r.clone()]);
+            row.extend_from_slice(&kin.qdd[r]);
+        }
+    })
 }
 
 /// Writes a text file whole (temporary file + rename), refusing to overwrite `inputs`.
@@ -377,18 +427,6 @@ pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<(
             })
     })
     .map_err(flat)
-}
-
-/// Rows of a kinematics table in the layout of `truth_natural.csv`
-/// ([`natcoord::natural_csv_header`]).
-pub fn kinematics_rows(time: &[f64], kin: &Kinematics, n: usize) -> Vec<Vec<f64>> {
-    time.iter()
-        .enumerate()
-        .map(|(k, &t)| {
-            let s = k * n..(k + 1) * n;
-            synth::natural_row(t, &kin.q[s.clone()], &kin.qd[s.clone()], &kin.qdd[s])
-        })
-        .collect()
 }
 
 /// Rows of a joint-loads table in the layout of `truth_loads.csv` ([`invdyn::loads_header`]);

@@ -109,6 +109,42 @@ fn segments(s: &Series) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
+/// At most about two points per horizontal pixel: a run longer than 4 × `buckets` points is
+/// cut into `buckets` equal index ranges, each represented by its lowest and highest point
+/// (in time order), plus the run's first and last point. The drawn envelope is the same at
+/// the plot's resolution; the SVG stays small for long trials.
+fn decimate(seg: Vec<(f64, f64)>, buckets: usize) -> Vec<(f64, f64)> {
+    let n = seg.len();
+    if buckets == 0 || n <= 4 * buckets {
+        return seg;
+    }
+    let mut out = Vec::with_capacity(2 * buckets + 2);
+    out.push(seg[0]);
+    for b in 0..buckets {
+        let (i0, i1) = (
+            b * n / buckets,
+            ((b + 1) * n / buckets).max(b * n / buckets + 1),
+        );
+        let part = &seg[i0..i1];
+        let (mut lo, mut hi) = (0, 0);
+        for (k, p) in part.iter().enumerate() {
+            if p.1 < part[lo].1 {
+                lo = k;
+            }
+            if p.1 > part[hi].1 {
+                hi = k;
+            }
+        }
+        let (a, c) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        out.push(part[a]);
+        if c != a {
+            out.push(part[c]);
+        }
+    }
+    out.push(seg[n - 1]);
+    out
+}
+
 /// A grid of panels (`cols` per row) as an SVG document.
 pub fn grid_svg(
     title: &str,
@@ -155,6 +191,7 @@ pub fn grid_svg(
                 let style = ShapeStyle::from(&s.color).stroke_width(s.width);
                 let mut first = true;
                 for seg in segments(s) {
+                    let seg = decimate(seg, panel_size.0 as usize);
                     let a = chart
                         .draw_series(LineSeries::new(seg, style))
                         .map_err(|x| e(&x))?;
@@ -407,4 +444,32 @@ pub fn write_plots(
         )?,
     )?;
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::decimate;
+
+    #[test]
+    fn decimation_keeps_short_runs_and_the_envelope_of_long_ones() {
+        let short: Vec<(f64, f64)> = (0..100).map(|i| (i as f64, (i as f64).sin())).collect();
+        assert_eq!(decimate(short.clone(), 50), short);
+        let long: Vec<(f64, f64)> = (0..10_000)
+            .map(|i| {
+                let spike = if i == 4321 { 5.0 } else { 0.0 };
+                (i as f64 * 0.01, (i as f64 * 0.013).sin() + spike)
+            })
+            .collect();
+        let d = decimate(long.clone(), 500);
+        assert!(d.len() <= 1002, "{}", d.len());
+        assert_eq!(d.first(), long.first());
+        assert_eq!(d.last(), long.last());
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0), "time order");
+        // the spike and the extremes survive
+        assert!(d.contains(&long[4321]));
+        let max = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = |v: &[(f64, f64)]| v.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        assert_eq!(max(&d), max(&long));
+        assert_eq!(min(&d), min(&long));
+    }
 }

@@ -259,15 +259,23 @@ pub fn write(path: impl AsRef<Path>, trial: &MarkerTrial) -> Result<(), FormatEr
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let text = to_string(trial, &name)?;
+    let parts = to_parts(trial, &name)?;
     crate::write_atomic(path, |w| {
-        w.write_all(text.as_bytes())
-            .map_err(|e| FormatError::io(path, "cannot write", e))
+        for p in &parts {
+            w.write_all(p.as_bytes())
+                .map_err(|e| FormatError::io(path, "cannot write", e))?;
+        }
+        Ok(())
     })
 }
 
 /// The TRC text of `trial`; `name` goes on the first line.
 pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
+    Ok(to_parts(trial, name)?.concat())
+}
+
+/// The TRC text in consecutive parts: the header, then blocks of rows formatted in parallel.
+fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError> {
     trial.check(name)?;
     for l in &trial.labels {
         if l.is_empty() || l.contains(['\t', '\n', '\r']) || l.trim() != l {
@@ -309,6 +317,7 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
     }
     s.push_str("\n\n");
     // Rows are formatted in parallel blocks (rayon) and joined in order.
+    let mut parts = vec![s];
     let rows: Vec<String> = (0..n)
         .collect::<Vec<_>>()
         .par_chunks(256)
@@ -332,10 +341,8 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
             b
         })
         .collect();
-    for r in rows {
-        s.push_str(&r);
-    }
-    Ok(s)
+    parts.extend(rows);
+    Ok(parts)
 }
 
 /// Shortest representation that parses back to the same value (`-0` written as `0`).

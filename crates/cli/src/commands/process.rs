@@ -396,9 +396,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
             .with_context(|| format!("cannot create the output directory {}", d.display()))?;
     }
     let t_write = Instant::now();
-    let n = model.n_coords();
     let om = &outcome.model;
-    let kin_header = natcoord::natural_csv_header(&model);
     let loads_header = invdyn::loads_header(&model);
     let comparison = truth
         .as_ref()
@@ -423,14 +421,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         let kp = dir.join("kinematics.csv");
         let lp = dir.join("joint_loads.csv");
         let (a, b) = rayon::join(
-            || {
-                cli::io::write_csv(
-                    &kp,
-                    &kin_header,
-                    &cli::io::kinematics_rows(&outcome.time, kin, n),
-                    &inputs,
-                )
-            },
+            || cli::io::write_kinematics_csv(&kp, &model, &outcome.time, kin, &inputs),
             || {
                 cli::io::write_csv(
                     &lp,
