@@ -136,12 +136,16 @@ fn decimate(seg: Vec<(f64, f64)>, buckets: usize) -> Vec<(f64, f64)> {
             }
         }
         let (a, c) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        out.push(part[a]);
-        if c != a {
-            out.push(part[c]);
+        for k in [i0 + a, i0 + c] {
+            // each point once, in time order (the first point may be a bucket extreme)
+            if out.last() != Some(&seg[k]) {
+                out.push(seg[k]);
+            }
         }
     }
-    out.push(seg[n - 1]);
+    if out.last() != Some(&seg[n - 1]) {
+        out.push(seg[n - 1]);
+    }
     out
 }
 
