@@ -354,8 +354,99 @@ fn metrics() {
     }
 }
 
+/// Where the torque error sits: per-frame torque errors of the benchmark motion (4 seeds per
+/// noise level), RMS over frame ranges, corrected vs filtered-only, default settings (or
+/// the variant named by the second argument).
+fn ends() {
+    let model = synth::four_dof_model().expect("model");
+    let r = synth::generate(&model, &synth::Motion::default()).expect("generate");
+    let truth = Truth::from_reference(&model, &r).expect("truth");
+    let want = std::env::args().nth(2);
+    let vars: Vec<(String, ProcessSettings)> = match &want {
+        None => vec![("default".into(), ProcessSettings::default())],
+        Some(w) => variants()
+            .into_iter()
+            .filter(|(n, _)| n.contains(w.as_str()))
+            .collect(),
+    };
+    for (name, s) in vars {
+        println!("\n{name}:\n\n| σ | pipeline | all (compare) | frames 0–4 | 5–9 | 10–19 | interior 10–190 |\n|---|---|---|---|---|---|---|");
+        for sigma in [1.0, 3.0, 10.0] {
+            let frames = truth.time.len();
+            let mut se = vec![[0.0f64; 2]; frames];
+            let mut all = [0.0f64; 2];
+            for seed in 1..=4u64 {
+                let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
+                let input = input_from_reference(&r, &noisy, 100.0);
+                let o = process_trial(&model, &input, &s).expect("process");
+                let c = compare(&model, &o, &truth, 0.1);
+                all[0] += c.corrected_all.torque_mean / 4.0;
+                all[1] += c.filtered_all.torque_mean / 4.0;
+                for (k, e) in se.iter_mut().enumerate() {
+                    for (i, d) in [&o.loads, &o.baseline_loads].iter().enumerate() {
+                        let nj = truth.loads[k].len();
+                        for j in 0..nj {
+                            let x = d.frames[k].joints[j].torque[0] - truth.loads[k][j].1;
+                            e[i] += x * x / (4.0 * nj as f64);
+                        }
+                    }
+                }
+            }
+            if std::env::var_os("ENDS_DETAIL").is_some() {
+                // per-frame torque error (signed mean over seeds and RMS), frames 0–7
+                let n = model.n_coords();
+                for seed in 1..=2u64 {
+                    let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
+                    let input = input_from_reference(&r, &noisy, 100.0);
+                    let o = process_trial(&model, &input, &s).expect("process");
+                    for k in [0usize, 1, 2, 3, 5, 8, 195, 198, 200] {
+                        let acc = |kin: &cli::pipeline::Kinematics| {
+                            let d: f64 = (0..n)
+                                .map(|i| (kin.qdd[k * n + i] - truth.kin.qdd[k * n + i]).powi(2))
+                                .sum();
+                            (d / n as f64).sqrt()
+                        };
+                        let tq = |d: &invdyn::TrialDynamics| {
+                            (0..4)
+                                .map(|j| {
+                                    format!(
+                                        "{:+.2}",
+                                        d.frames[k].joints[j].torque[0] - truth.loads[k][j].1
+                                    )
+                                })
+                                .collect::<Vec<_>>()
+                                .join(" ")
+                        };
+                        println!(
+                            "σ {sigma} seed {seed} frame {k}: q̈ rms corr {:.3} filt {:.3} | τ err corr [{}] filt [{}]",
+                            acc(&o.corrected),
+                            acc(&o.baseline),
+                            tq(&o.loads),
+                            tq(&o.baseline_loads)
+                        );
+                    }
+                }
+            }
+            let rms = |i: usize, a: usize, b: usize| {
+                (se[a..b].iter().map(|e| e[i]).sum::<f64>() / (b - a) as f64).sqrt()
+            };
+            for (i, p) in ["corrected", "filtered only"].iter().enumerate() {
+                println!(
+                    "| {sigma} mm | {p} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} |",
+                    all[i],
+                    rms(i, 0, 5),
+                    rms(i, 5, 10),
+                    rms(i, 10, 20),
+                    rms(i, 10, frames - 10)
+                );
+            }
+        }
+    }
+}
+
 fn main() {
     match std::env::args().nth(1).as_deref() {
+        Some("ends") => ends(),
         Some("public") => public(),
         Some("metrics") => metrics(),
         _ => ablation(),
