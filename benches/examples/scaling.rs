@@ -1,13 +1,16 @@
 //! How cost grows: frames from 1,000 to 1,000,000 (four-DOF model) and model size from 4 to
-//! 32 bodies (generated revolute chain), for position projection, rate projection and
-//! inverse dynamics, serial (one thread) — wall time and on-CPU time of the thread — and the
+//! 32 bodies (generated revolute chain), for position projection, rate projection (the lane
+//! solver of `project_positions` / `project_rates`) and inverse dynamics, serial (one thread) — wall time and on-CPU time of the thread — and the
 //! process's peak resident memory (VmHWM) after each size.
 //!
 //!     cargo run --release -p kinecon-benches --example scaling [-- frames|bodies]
 
 use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates, tile};
 use natcoord::Model;
-use projection::{project_positions_serial, Metric, ProjectionSettings, SparseSolver, Workspace};
+use projection::{
+    project_position_lanes, project_rates_lanes, FrameReport, FrameStatus, LaneWorkspace, Metric,
+    ProjectionSettings, RatesReport, DEFAULT_RANK_TOLERANCE, LANES,
+};
 use std::time::Instant;
 
 fn cpu_time() -> f64 {
@@ -37,22 +40,50 @@ fn timed<F: FnOnce()>(f: F) -> (f64, f64) {
     (t.elapsed().as_secs_f64(), cpu_time() - c)
 }
 
-/// Serial position projection, rate projection and inverse dynamics of `q0` (frames × n):
-/// returns µs per frame (cpu) for each and the total wall time.
+/// Serial position projection, rate projection (the lane solver, [`LANES`] frames at a
+/// time, one thread) and inverse dynamics of `q0` (frames × n): returns µs per frame (cpu)
+/// for each and the total wall time.
 fn run(model: &Model, q0: &[f64]) -> [f64; 4] {
     let n = model.n_coords();
     let frames = q0.len() / n;
     let settings = ProjectionSettings::default();
     let metric = Metric::new(model, &settings.metric).expect("metric");
     let mut q = q0.to_vec();
+    let mut lw = LaneWorkspace::new(model);
+    let rep0 = FrameReport {
+        status: FrameStatus::Converged,
+        iterations: 0,
+        max_violation_before: 0.0,
+        max_violation_after: 0.0,
+    };
+    let mut reps = vec![rep0; LANES];
+    let b = n * LANES;
     let (w1, c1) = timed(|| {
-        project_positions_serial(model, &SparseSolver, &metric, &settings, &mut q).expect("dims");
+        for qb in q.chunks_mut(b) {
+            let k = qb.len() / n;
+            project_position_lanes(&metric, &settings, qb, &mut reps[..k], &mut lw);
+        }
     });
     let (mut qd, mut qdd) = rates(&q, n);
-    let mut ws = Workspace::new(model);
+    let mut rr = vec![
+        RatesReport {
+            velocity: rep0,
+            acceleration: rep0,
+        };
+        LANES
+    ];
     let (w2, c2) = timed(|| {
-        for ((qf, v), a) in q.chunks(n).zip(qd.chunks_mut(n)).zip(qdd.chunks_mut(n)) {
-            projection::project_rates_frame(model, &metric, qf, v, a, &mut ws);
+        for ((qf, v), a) in q.chunks(b).zip(qd.chunks_mut(b)).zip(qdd.chunks_mut(b)) {
+            let k = qf.len() / n;
+            project_rates_lanes(
+                &metric,
+                DEFAULT_RANK_TOLERANCE,
+                qf,
+                v,
+                a,
+                &mut rr[..k],
+                &mut lw,
+            );
         }
     });
     let ids = invdyn::InvDynSettings::default();
