@@ -120,6 +120,27 @@ fn variants() -> Vec<(String, ProcessSettings)> {
             d.clone(),
         ),
         (
+            "joint angles, ends blended with the natural-coordinate spline over 0.05 s".into(),
+            ProcessSettings {
+                end_blend_s: 0.05,
+                ..d.clone()
+            },
+        ),
+        (
+            "joint angles, ends blended with the natural-coordinate spline over 0.1 s".into(),
+            ProcessSettings {
+                end_blend_s: 0.1,
+                ..d.clone()
+            },
+        ),
+        (
+            "joint angles, ends blended with the natural-coordinate spline over 0.2 s".into(),
+            ProcessSettings {
+                end_blend_s: 0.2,
+                ..d.clone()
+            },
+        ),
+        (
             "IK first, spline m = 6 on joint angles".into(),
             ProcessSettings {
                 smoother: spline(6, 1.0),
@@ -207,10 +228,27 @@ impl Acc {
 
 const HEADER: &str = "| variant | torque int. | force int. | torque all | force all | filtered-only torque int. | force int. | torque all | force all |\n|---|---|---|---|---|---|---|---|---|";
 
+/// The variants whose name contains the `VARIANTS` environment variable (all when unset).
+fn selected() -> Vec<(String, ProcessSettings)> {
+    let want = std::env::var("VARIANTS").ok();
+    variants()
+        .into_iter()
+        .filter(|(n, _)| {
+            want.as_ref()
+                .is_none_or(|w| w.split('|').any(|x| n.contains(x)))
+        })
+        .collect()
+}
+
 fn ablation() {
     let model = synth::four_dof_model().expect("model");
-    let vars = variants();
+    let vars = selected();
     let noise = [1.0, 3.0, 10.0];
+    // `SEEDS=3,4,5` replaces the default noise seeds 1, 2
+    let seeds: Vec<u64> = std::env::var("SEEDS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|x| x.parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 2]);
     let mut total = vec![Acc::default(); vars.len()];
     let mut by_noise = vec![vec![Acc::default(); vars.len()]; noise.len()];
     let mut trials = 0;
@@ -221,7 +259,7 @@ fn ablation() {
             let r = synth::generate(&model, &m).expect("generate");
             let truth = Truth::from_reference(&model, &r).expect("truth");
             for (ni, &sigma) in noise.iter().enumerate() {
-                for seed in [1u64, 2] {
+                for &seed in &seeds {
                     trials += 1;
                     let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                     let input = input_from_reference(&r, &noisy, rate);
@@ -236,7 +274,7 @@ fn ablation() {
         }
     }
     println!(
-        "All {trials} trials (3 motions × 100, 200 Hz × σ = 1, 3, 10 mm × 2 seeds):\n\n{HEADER}"
+        "All {trials} trials (3 motions × 100, 200 Hz × σ = 1, 3, 10 mm × seeds {seeds:?}):\n\n{HEADER}"
     );
     for (vi, (name, _)) in vars.iter().enumerate() {
         println!("{}", total[vi].row(name));
@@ -276,7 +314,7 @@ fn public() {
     let input = input_from_reference(&r, &markers, trc.rate_hz);
     let truth = Truth::read(&dir, &model).expect("truth");
     println!("The shared public case (markers_noisy_3mm.trc, σ = 3 mm, 100 Hz):\n\n{HEADER}");
-    for (name, s) in variants() {
+    for (name, s) in selected() {
         let o = process_trial(&model, &input, &s).expect("process");
         let mut a = Acc::default();
         a.add(&compare(&model, &o, &truth, 0.1));
@@ -369,7 +407,10 @@ fn ends() {
             .filter(|(n, _)| n.contains(w.as_str()))
             .collect(),
     };
-    for (name, s) in vars {
+    for (name, mut s) in vars {
+        if let Some(b) = std::env::var("BLEND").ok().and_then(|v| v.parse().ok()) {
+            s.end_blend_s = b;
+        }
         println!("\n{name}:\n\n| σ | pipeline | all (compare) | frames 0–4 | 5–9 | 10–19 | interior 10–190 |\n|---|---|---|---|---|---|---|");
         for sigma in [1.0, 3.0, 10.0] {
             let frames = truth.time.len();

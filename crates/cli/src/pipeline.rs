@@ -114,6 +114,10 @@ pub struct ProcessSettings {
     pub max_gap_frames: usize,
     /// Inverse dynamics.
     pub invdyn: InvDynSettings,
+    /// `joint_angles` sequence: over the first and last `end_blend_s` seconds the result is
+    /// blended (raised-cosine weight, 1 at the trial's ends, 0 at `end_blend_s`) with the
+    /// spline of the inverse-kinematics natural coordinates, then projected (0: off).
+    pub end_blend_s: f64,
 }
 
 impl Default for ProcessSettings {
@@ -137,9 +141,18 @@ impl Default for ProcessSettings {
             },
             max_gap_frames: 10,
             invdyn: InvDynSettings::default(),
+            end_blend_s: DEFAULT_END_BLEND_S,
         }
     }
 }
+
+/// Default [`ProcessSettings::end_blend_s`], s: measured best over 144 synthetic trials
+/// (docs/ACCURACY.md, "The trial ends").
+pub const DEFAULT_END_BLEND_S: f64 = 0.1;
+
+/// Length of the end segments smoothed for the end blend ([`ProcessSettings::end_blend_s`]),
+/// s (at least 10 × the blend).
+pub const END_SEGMENT_S: f64 = 4.0;
 
 /// Default order m of the smoothing spline's penalty ∫(f⁽ᵐ⁾)² (a spline of degree 2m − 1):
 /// m = 5 measured best for joint loads (docs/ACCURACY.md).
@@ -163,6 +176,7 @@ impl ProcessSettings {
                 metric,
                 ..ProjectionSettings::default()
             },
+            end_blend_s: 0.0,
             ..ProcessSettings::default()
         }
     }
@@ -175,6 +189,12 @@ impl ProcessSettings {
                 filter.validate().map_err(|x| e(x.to_string()))?
             }
             Smoother::Spline(s) => s.validate().map_err(e)?,
+        }
+        if !(self.end_blend_s.is_finite() && self.end_blend_s >= 0.0) {
+            return Err(e(format!(
+                "end_blend_s must be a finite number ≥ 0 s, got {}",
+                self.end_blend_s
+            )));
         }
         self.ik_metric.validate()?;
         self.projection.validate()?;
@@ -655,6 +675,41 @@ pub fn process_trial(
                     k.q[f * n..(f + 1) * n].copy_from_slice(&st.q);
                     k.qd[f * n..(f + 1) * n].copy_from_slice(&st.qd);
                     k.qdd[f * n..(f + 1) * n].copy_from_slice(&st.qdd);
+                }
+            }
+            if settings.end_blend_s > 0.0 && frames > 1 {
+                let t_end = (frames - 1) as f64 * dt;
+                let tb = settings.end_blend_s;
+                // the natural-coordinate spline of the IK result on an end segment only
+                let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
+                for start in [0, frames - seg] {
+                    let part = &q[start * n..(start + seg) * n];
+                    let (kn, _) =
+                        smooth_all(part, n, dt, input.rate_hz, &settings.smoother, &names)?;
+                    for g in 0..seg {
+                        let f = start + g;
+                        let t = f as f64 * dt;
+                        let d = t.min(t_end - t);
+                        if d >= tb {
+                            continue;
+                        }
+                        let w = 0.5 * (1.0 + (std::f64::consts::PI * d / tb).cos());
+                        for (a, b) in [
+                            (&mut k.q, &kn.q),
+                            (&mut k.qd, &kn.qd),
+                            (&mut k.qdd, &kn.qdd),
+                        ] {
+                            for i in 0..n {
+                                let (x, y) = (&mut a[f * n + i], b[g * n + i]);
+                                if y.is_finite() && x.is_finite() {
+                                    *x = w * y + (1.0 - w) * *x;
+                                }
+                            }
+                        }
+                    }
+                    if seg == frames {
+                        break;
+                    }
                 }
             }
             let reports = projection::project_positions(

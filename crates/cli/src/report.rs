@@ -99,6 +99,16 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
     if s.sequence != crate::pipeline::Sequence::FilterThenProject {
         v.push(format!("IK metric: {}", metric_text(&s.ik_metric)));
     }
+    if s.sequence == crate::pipeline::Sequence::JointAngles {
+        v.push(if s.end_blend_s > 0.0 {
+            format!(
+                "trial ends: blended with the natural-coordinate spline over {} s",
+                s.end_blend_s
+            )
+        } else {
+            "trial ends: no blend".into()
+        });
+    }
     let lengths: Vec<String> = o
         .parameters
         .lengths

@@ -66,6 +66,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         assign_platforms: None,
         platform_bodies: Vec::new(),
         max_gap_frames: None,
+        end_blend_s: None,
         truth: Some(input.clone()),
         trim_s: 0.1,
         out: args.out.clone(),

@@ -82,6 +82,10 @@ pub struct Args {
     /// and flagged (default 10).
     #[arg(long)]
     pub max_gap_frames: Option<usize>,
+    /// joint_angles sequence: seconds at each trial end over which the result is blended
+    /// with the spline of the inverse-kinematics natural coordinates (default 0.1; 0: off).
+    #[arg(long = "end-blend-s")]
+    pub end_blend_s: Option<f64>,
     /// A directory with truth_natural.csv and truth_loads.csv: compare and plot against it.
     #[arg(long)]
     pub truth: Option<PathBuf>,
@@ -234,6 +238,10 @@ pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<Str
             filter.max_gap_frames = g;
         }
         origin.push("--max-gap-frames".into());
+    }
+    if let Some(b) = args.end_blend_s {
+        s.end_blend_s = b;
+        origin.push("--end-blend-s".into());
     }
     s.validate().map_err(cli::io::flat)?;
     Ok((s, origin))
