@@ -116,25 +116,25 @@ fn variants() -> Vec<(String, ProcessSettings)> {
             },
         ),
         (
-            "**default**: IK first, spline m = 5 on joint angles".into(),
+            "**default**: IK first, spline m = 5 on joint angles, ends blended over 0.1 s".into(),
             d.clone(),
         ),
         (
-            "joint angles, ends blended with the natural-coordinate spline over 0.05 s".into(),
+            "the same without the end blend".into(),
+            ProcessSettings {
+                end_blend_s: 0.0,
+                ..d.clone()
+            },
+        ),
+        (
+            "the same, ends blended over 0.05 s".into(),
             ProcessSettings {
                 end_blend_s: 0.05,
                 ..d.clone()
             },
         ),
         (
-            "joint angles, ends blended with the natural-coordinate spline over 0.1 s".into(),
-            ProcessSettings {
-                end_blend_s: 0.1,
-                ..d.clone()
-            },
-        ),
-        (
-            "joint angles, ends blended with the natural-coordinate spline over 0.2 s".into(),
+            "the same, ends blended over 0.2 s".into(),
             ProcessSettings {
                 end_blend_s: 0.2,
                 ..d.clone()
@@ -407,10 +407,7 @@ fn ends() {
             .filter(|(n, _)| n.contains(w.as_str()))
             .collect(),
     };
-    for (name, mut s) in vars {
-        if let Some(b) = std::env::var("BLEND").ok().and_then(|v| v.parse().ok()) {
-            s.end_blend_s = b;
-        }
+    for (name, s) in vars {
         println!("\n{name}:\n\n| σ | pipeline | all (compare) | frames 0–4 | 5–9 | 10–19 | interior 10–190 |\n|---|---|---|---|---|---|---|");
         for sigma in [1.0, 3.0, 10.0] {
             let frames = truth.time.len();
