@@ -33,9 +33,12 @@
 //! The linear algebra is behind the [`Solver`] trait: [`DenseSolver`] (faer: dense product
 //! and in-place Cholesky, any [`natcoord::Constraints`]) and [`SparseSolver`] (a
 //! [`natcoord::Model`]: block-sparse C_q, body-block W⁻¹, G banded after a row permutation,
-//! hand-written envelope Cholesky; the default). Batch functions run in parallel with rayon,
-//! one [`Workspace`] per task, no allocation per frame; results are bit-identical whatever
-//! the number of threads.
+//! hand-written envelope Cholesky; the default). The batch functions of a model
+//! ([`project_positions`], [`project_rates`]) run the sparse solver's arithmetic on
+//! [`LANES`] frames at a time in SIMD lanes ([`lanes`], with C(q) = C(0) + ½(J(q) + J(0))q and
+//! Q_d = −(J(q̇) − J(0))q̇ from the constant-Hessian Jacobian plan), in parallel with rayon,
+//! one [`LaneWorkspace`] per task, no allocation per frame; results are bit-identical
+//! whatever the number of threads, and equal the one-frame solver's to rounding.
 //!
 //! ```
 //! use projection::{Metric, ProjectionSettings, Workspace, FrameStatus};
