@@ -9,13 +9,12 @@
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates};
+use kinecon_benches::{LaneBuild, Lanes};
 use natcoord::Model;
 use projection::{
-    project_position_frame, project_position_lanes, project_position_lanes_baseline,
-    project_positions, project_positions_serial, project_rates, project_rates_frame,
-    project_rates_lanes, project_rates_lanes_baseline, DenseSolver, FrameReport, LaneWorkspace,
-    Metric, MetricKind, ProjectionSettings, RatesReport, Solver, SparseSolver, Workspace,
-    DEFAULT_RANK_TOLERANCE, LANES,
+    project_position_frame, project_positions, project_positions_serial, project_rates,
+    project_rates_frame, DenseSolver, Metric, MetricKind, ProjectionSettings, Solver, SparseSolver,
+    Workspace, LANES,
 };
 
 /// Position then velocity + acceleration projection of one frame, the rates from
@@ -182,31 +181,18 @@ fn bench(c: &mut Criterion) {
     // where the CPU has them) and the baseline build.
     let mut g = c.benchmark_group("projection_lanes");
     g.throughput(Throughput::Elements(LANES as u64));
-    for baseline in [false, true] {
-        let mut lw = LaneWorkspace::new(&model);
+    for (build, name) in [
+        (LaneBuild::Dispatched, "position_and_rates_markers"),
+        (
+            LaneBuild::Baseline,
+            "position_and_rates_markers_baseline_build",
+        ),
+    ] {
+        let mut lanes = Lanes::new(&model, build);
         let b = n * LANES;
         let (mut q, mut qd, mut qdd) = (vec![0.0; b], vec![0.0; b], vec![0.0; b]);
-        let rep0 = FrameReport {
-            status: projection::FrameStatus::Converged,
-            iterations: 0,
-            max_violation_before: 0.0,
-            max_violation_after: 0.0,
-        };
-        let mut reps = vec![rep0; LANES];
-        let mut rr = vec![
-            RatesReport {
-                velocity: rep0,
-                acceleration: rep0,
-            };
-            LANES
-        ];
         let batches = frames / LANES;
         let mut k = 0;
-        let name = if baseline {
-            "position_and_rates_markers_baseline_build"
-        } else {
-            "position_and_rates_markers"
-        };
         g.bench_function(name, |bch| {
             bch.iter(|| {
                 let s = k * b..(k + 1) * b;
@@ -214,30 +200,8 @@ fn bench(c: &mut Criterion) {
                 qd.copy_from_slice(&qd0[s.clone()]);
                 qdd.copy_from_slice(&qdd0[s]);
                 k = (k + 1) % batches;
-                if baseline {
-                    project_position_lanes_baseline(&metric, &settings, &mut q, &mut reps, &mut lw);
-                    project_rates_lanes_baseline(
-                        &metric,
-                        DEFAULT_RANK_TOLERANCE,
-                        &q,
-                        &mut qd,
-                        &mut qdd,
-                        &mut rr,
-                        &mut lw,
-                    );
-                } else {
-                    project_position_lanes(&metric, &settings, &mut q, &mut reps, &mut lw);
-                    project_rates_lanes(
-                        &metric,
-                        DEFAULT_RANK_TOLERANCE,
-                        &q,
-                        &mut qd,
-                        &mut qdd,
-                        &mut rr,
-                        &mut lw,
-                    );
-                }
-                black_box((&reps, &rr));
+                lanes.positions(&metric, &settings, &mut q);
+                lanes.rates(&metric, &q, &mut qd, &mut qdd);
             })
         });
     }

@@ -6,11 +6,9 @@
 //!     cargo run --release -p kinecon-benches --example scaling [-- frames|bodies]
 
 use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates, tile};
+use kinecon_benches::{LaneBuild, Lanes};
 use natcoord::Model;
-use projection::{
-    project_position_lanes, project_rates_lanes, FrameReport, FrameStatus, LaneWorkspace, Metric,
-    ProjectionSettings, RatesReport, DEFAULT_RANK_TOLERANCE, LANES,
-};
+use projection::{Metric, ProjectionSettings};
 use std::time::Instant;
 
 fn cpu_time() -> f64 {
@@ -49,43 +47,10 @@ fn run(model: &Model, q0: &[f64]) -> [f64; 4] {
     let settings = ProjectionSettings::default();
     let metric = Metric::new(model, &settings.metric).expect("metric");
     let mut q = q0.to_vec();
-    let mut lw = LaneWorkspace::new(model);
-    let rep0 = FrameReport {
-        status: FrameStatus::Converged,
-        iterations: 0,
-        max_violation_before: 0.0,
-        max_violation_after: 0.0,
-    };
-    let mut reps = vec![rep0; LANES];
-    let b = n * LANES;
-    let (w1, c1) = timed(|| {
-        for qb in q.chunks_mut(b) {
-            let k = qb.len() / n;
-            project_position_lanes(&metric, &settings, qb, &mut reps[..k], &mut lw);
-        }
-    });
+    let mut lanes = Lanes::new(model, LaneBuild::Dispatched);
+    let (w1, c1) = timed(|| lanes.positions(&metric, &settings, &mut q));
     let (mut qd, mut qdd) = rates(&q, n);
-    let mut rr = vec![
-        RatesReport {
-            velocity: rep0,
-            acceleration: rep0,
-        };
-        LANES
-    ];
-    let (w2, c2) = timed(|| {
-        for ((qf, v), a) in q.chunks(b).zip(qd.chunks_mut(b)).zip(qdd.chunks_mut(b)) {
-            let k = qf.len() / n;
-            project_rates_lanes(
-                &metric,
-                DEFAULT_RANK_TOLERANCE,
-                qf,
-                v,
-                a,
-                &mut rr[..k],
-                &mut lw,
-            );
-        }
-    });
+    let (w2, c2) = timed(|| lanes.rates(&metric, &q, &mut qd, &mut qdd));
     let ids = invdyn::InvDynSettings::default();
     let mut iws = invdyn::Workspace::new(model);
     let mut out = invdyn::FrameDynamics::default();

@@ -4,10 +4,10 @@
 //!     cargo run --release -p kinecon-benches --example stage_timing [-- bodies]
 
 use kinecon_benches::{four_dof, measured, rates, tile};
+use kinecon_benches::{LaneBuild, Lanes};
 use projection::{
-    project_position_frame, project_position_lanes, project_rates_frame, project_rates_lanes,
-    FrameReport, LaneWorkspace, Metric, ProjectionSettings, RatesReport, SparseSymbolic, Workspace,
-    DEFAULT_RANK_TOLERANCE, LANES,
+    project_position_frame, project_rates_frame, Metric, ProjectionSettings, SparseSymbolic,
+    Workspace, LANES,
 };
 use std::hint::black_box;
 use std::time::Instant;
@@ -109,52 +109,15 @@ fn main() {
         }
     });
     // the same frames, LANES at a time (the path of project_positions / project_rates)
-    let mut lw = LaneWorkspace::new(&model);
-    let mut reps = vec![
-        FrameReport {
-            status: projection::FrameStatus::Converged,
-            iterations: 0,
-            max_violation_before: 0.0,
-            max_violation_after: 0.0,
-        };
-        LANES
-    ];
+    let mut lanes = Lanes::new(&model, LaneBuild::Dispatched);
     let tpl = best(5, || {
         q.copy_from_slice(&q0);
-        for qb in q.chunks_mut(n * LANES) {
-            let k = qb.len() / n;
-            project_position_lanes(&metric, &settings, qb, &mut reps[..k], &mut lw);
-        }
-        black_box(&reps);
+        lanes.positions(&metric, &settings, &mut q);
     });
-    let mut rr = vec![
-        RatesReport {
-            velocity: reps[0],
-            acceleration: reps[0],
-        };
-        LANES
-    ];
     let trl = best(5, || {
         qd.copy_from_slice(&qd0);
         qdd.copy_from_slice(&qdd0);
-        let b = n * LANES;
-        for ((qf, v), a) in projected
-            .chunks(b)
-            .zip(qd.chunks_mut(b))
-            .zip(qdd.chunks_mut(b))
-        {
-            let k = qf.len() / n;
-            project_rates_lanes(
-                &metric,
-                DEFAULT_RANK_TOLERANCE,
-                qf,
-                v,
-                a,
-                &mut rr[..k],
-                &mut lw,
-            );
-        }
-        black_box(&rr);
+        lanes.rates(&metric, &projected, &mut qd, &mut qdd);
     });
     let us = |t: f64| t / frames as f64 * 1e6;
     println!(

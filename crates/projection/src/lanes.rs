@@ -26,7 +26,7 @@
 //! run in another order), not bit for bit; they never depend on the thread count.
 
 use crate::metric::Metric;
-use crate::project::{FrameReport, FrameStatus, RatesReport};
+use crate::project::{linear_report, FrameReport, FrameStatus, RatesReport};
 use crate::settings::ProjectionSettings;
 use crate::solver::SparseSymbolic;
 use natcoord::{Constraints, Model, NB};
@@ -133,6 +133,24 @@ fn mul_sub(acc: &mut V, a: &V, b: &V) {
     }
 }
 
+/// 3-block t of the Jacobian plan at the lanes of x: `base + scale · Σ α x[s..s+3]`
+/// (base = the constant part for J(x), half of the terms for ½(J(q) + J(0)), no constant
+/// for J(x) − J(0)).
+#[inline(always)]
+fn plan_block(sym: &SparseSymbolic, t: usize, x: &[V], base: [f64; 3], scale: f64) -> [V; 3] {
+    let mut v = [[base[0]; LANES], [base[1]; LANES], [base[2]; LANES]];
+    for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+        let (a, s) = (scale * sym.term_coef[e], sym.term_src[e]);
+        for (d, vd) in v.iter_mut().enumerate() {
+            let xs = &x[s + d];
+            for l in 0..LANES {
+                vd[l] += a * xs[l];
+            }
+        }
+    }
+    v
+}
+
 /// Loads `k ≤ LANES` frames (frame-major, n each) into lanes; missing lanes repeat frame 0.
 #[inline(always)]
 fn load(dst: &mut [V], src: &[f64], n: usize, k: usize) {
@@ -178,17 +196,7 @@ impl LaneWorkspace {
         let sym = &self.sym;
         let x = if from_q { &self.q } else { &self.xd };
         for t in 0..sym.tgt_off.len() {
-            let k = sym.tgt_const[t];
-            let mut v = [[k[0]; LANES], [k[1]; LANES], [k[2]; LANES]];
-            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
-                let (a, s) = (sym.term_coef[e], sym.term_src[e]);
-                for (d, vd) in v.iter_mut().enumerate() {
-                    let xs = &x[s + d];
-                    for l in 0..LANES {
-                        vd[l] += a * xs[l];
-                    }
-                }
-            }
+            let v = plan_block(sym, t, x, sym.tgt_const[t], 1.0);
             let o = sym.tgt_off[t];
             self.jv[o..o + 3].copy_from_slice(&v);
         }
@@ -203,18 +211,8 @@ impl LaneWorkspace {
         }
         let q = &self.q;
         for t in 0..sym.tgt_off.len() {
-            let k = sym.tgt_const[t];
             // ½(J(q) + J(0)) for this 3-block = k + ½ Σ α q_s
-            let mut v = [[k[0]; LANES], [k[1]; LANES], [k[2]; LANES]];
-            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
-                let (a, s) = (0.5 * sym.term_coef[e], sym.term_src[e]);
-                for (d, vd) in v.iter_mut().enumerate() {
-                    let xs = &q[s + d];
-                    for l in 0..LANES {
-                        vd[l] += a * xs[l];
-                    }
-                }
-            }
+            let v = plan_block(sym, t, q, sym.tgt_const[t], 0.5);
             let c = self.tgt_coord[t];
             let r = &mut self.rhs[self.tgt_row[t]];
             for (d, vd) in v.iter().enumerate() {
@@ -233,16 +231,7 @@ impl LaneWorkspace {
         self.qd_rhs.fill(ZERO);
         let x = &self.xd;
         for t in 0..sym.tgt_off.len() {
-            let mut v = [ZERO; 3];
-            for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
-                let (a, s) = (sym.term_coef[e], sym.term_src[e]);
-                for (d, vd) in v.iter_mut().enumerate() {
-                    let xs = &x[s + d];
-                    for l in 0..LANES {
-                        vd[l] += a * xs[l];
-                    }
-                }
-            }
+            let v = plan_block(sym, t, x, [0.0; 3], 1.0);
             let c = self.tgt_coord[t];
             let r = &mut self.qd_rhs[self.tgt_row[t]];
             for (d, vd) in v.iter().enumerate() {
@@ -481,15 +470,6 @@ pub fn uses_avx2() -> bool {
     }
 }
 
-fn bad(status: FrameStatus, before: f64) -> FrameReport {
-    FrameReport {
-        status,
-        iterations: 0,
-        max_violation_before: before,
-        max_violation_after: before,
-    }
-}
-
 /// Position projection of up to [`LANES`] frames at once (`q`: k frames × n, frame-major,
 /// k = `reports.len()` ≤ [`LANES`]); the same iteration, stopping rule and statuses as
 /// [`project_position_frame`](crate::project_position_frame), lane by lane.
@@ -560,12 +540,12 @@ fn position_lanes(
     ws.eval_c();
     for l in 0..k {
         if !lane_finite(&ws.q, l) {
-            reports[l] = bad(FrameStatus::NonFinite, f64::NAN);
+            reports[l] = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
             continue;
         }
         before[l] = lane_max_abs(&ws.rhs, l);
         if !before[l].is_finite() {
-            reports[l] = bad(FrameStatus::NonFinite, before[l]);
+            reports[l] = FrameReport::bad(FrameStatus::NonFinite, before[l]);
             continue;
         }
         active[l] = true;
@@ -674,20 +654,6 @@ fn position_lanes(
     }
 }
 
-#[inline(always)]
-fn linear_report(before: f64, after: f64) -> FrameReport {
-    FrameReport {
-        status: if after.is_finite() {
-            FrameStatus::Converged
-        } else {
-            FrameStatus::NonFinite
-        },
-        iterations: 1,
-        max_violation_before: before,
-        max_violation_after: after,
-    }
-}
-
 /// Velocity then acceleration projection (eq. 21, 22) of up to [`LANES`] frames at once,
 /// one factorisation per frame; the same results and statuses as
 /// [`project_rates_frame`](crate::project_rates_frame), lane by lane.
@@ -774,7 +740,7 @@ fn rates_lanes(
     };
     for l in 0..k {
         if !lane_finite(&ws.xd, l) || !lane_finite(&ws.xdd, l) || !lane_finite(&ws.q, l) {
-            reports[l] = both(bad(FrameStatus::NonFinite, f64::NAN));
+            reports[l] = both(FrameReport::bad(FrameStatus::NonFinite, f64::NAN));
         } else {
             valid[l] = true;
         }
@@ -785,7 +751,7 @@ fn rates_lanes(
     let ok = ws.factor(metric, rank_tolerance);
     for l in 0..k {
         if valid[l] && !ok[l] {
-            reports[l] = both(bad(FrameStatus::RankDeficient, f64::NAN));
+            reports[l] = both(FrameReport::bad(FrameStatus::RankDeficient, f64::NAN));
             valid[l] = false;
         }
     }

@@ -48,7 +48,7 @@ impl FrameReport {
         self.status == FrameStatus::Converged
     }
 
-    fn bad(status: FrameStatus, before: f64) -> FrameReport {
+    pub(crate) fn bad(status: FrameStatus, before: f64) -> FrameReport {
         FrameReport {
             status,
             iterations: 0,
@@ -181,7 +181,7 @@ where
 }
 
 /// The report of a one-step (linear) rate projection.
-fn linear_report(before: f64, after: f64) -> FrameReport {
+pub(crate) fn linear_report(before: f64, after: f64) -> FrameReport {
     FrameReport {
         status: if after.is_finite() {
             FrameStatus::Converged

@@ -6,23 +6,12 @@ use projection::*;
 
 const N: usize = 48;
 
-fn kinds() -> Vec<MetricKind> {
-    vec![
-        MetricKind::Identity,
-        MetricKind::Unit { ell: 0.1 },
-        MetricKind::Mass,
-        MetricKind::Markers {
-            regularization: DEFAULT_MARKER_REGULARIZATION,
-        },
-    ]
-}
-
 #[test]
 fn lanes_equal_the_one_frame_solver_for_every_metric() {
     let model = common::model();
     let q0 = common::noisy_measured(&model, 0.005, 5);
     let frames = q0.len() / N;
-    for kind in kinds() {
+    for kind in common::kinds() {
         let metric = Metric::new(&model, &kind).expect("metric");
         let s = ProjectionSettings {
             metric: kind.clone(),

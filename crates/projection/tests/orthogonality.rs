@@ -35,17 +35,6 @@ fn defect(model: &Model, metric: &Metric, at: &[f64], dq: &[f64]) -> f64 {
     worst
 }
 
-fn kinds() -> Vec<MetricKind> {
-    vec![
-        MetricKind::Identity,
-        MetricKind::Unit { ell: 0.1 },
-        MetricKind::Mass,
-        MetricKind::Markers {
-            regularization: DEFAULT_MARKER_REGULARIZATION,
-        },
-    ]
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
@@ -59,7 +48,7 @@ proptest! {
     ) {
         let model = common::model();
         let truth = common::truth_natural();
-        let kind = kinds()[kind].clone();
+        let kind = common::kinds()[kind].clone();
         let metric = Metric::new(&model, &kind).expect("metric");
         let mut rng = common::Normal::new(seed);
         let dir: Vec<f64> = (0..N).map(|_| rng.sample()).collect();
@@ -93,7 +82,7 @@ fn tiny_corrections_are_orthogonal_to_high_accuracy() {
     let model = common::model();
     let truth = common::truth_natural();
     let mut rng = common::Normal::new(41);
-    for kind in kinds() {
+    for kind in common::kinds() {
         let metric = Metric::new(&model, &kind).expect("metric");
         let s = ProjectionSettings {
             metric: kind.clone(),

@@ -127,3 +127,16 @@ pub fn null_space(model: &natcoord::Model, q: &[f64]) -> nalgebra::DMatrix<f64> 
 pub fn max_abs(x: &[f64]) -> f64 {
     x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
+
+/// The four built-in metrics (default parameters).
+pub fn kinds() -> Vec<projection::MetricKind> {
+    use projection::MetricKind;
+    vec![
+        MetricKind::Identity,
+        MetricKind::Unit { ell: 0.1 },
+        MetricKind::Mass,
+        MetricKind::Markers {
+            regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+        },
+    ]
+}
