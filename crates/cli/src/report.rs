@@ -236,6 +236,113 @@ pub fn frames_json(o: &Outcome) -> Vec<Value> {
     (0..o.time.len()).map(|k| frame_json(o, k)).collect()
 }
 
+/// Per-stage columns of the per-frame record (one entry per frame; `None` where the stage
+/// did not run).
+#[derive(serde::Serialize)]
+struct StageColumns {
+    status: Vec<Option<FrameStatus>>,
+    iterations: Vec<Option<usize>>,
+    before: Vec<f64>,
+    after: Vec<f64>,
+}
+
+impl StageColumns {
+    fn of<'a>(frames: usize, get: impl Fn(usize) -> Option<&'a FrameReport>) -> StageColumns {
+        let r: Vec<Option<&FrameReport>> = (0..frames).map(get).collect();
+        StageColumns {
+            status: r.iter().map(|x| x.map(|x| x.status)).collect(),
+            iterations: r.iter().map(|x| x.map(|x| x.iterations)).collect(),
+            before: r
+                .iter()
+                .map(|x| x.map_or(f64::NAN, |x| x.max_violation_before))
+                .collect(),
+            after: r
+                .iter()
+                .map(|x| x.map_or(f64::NAN, |x| x.max_violation_after))
+                .collect(),
+        }
+    }
+}
+
+/// Inverse-dynamics columns of the per-frame record.
+#[derive(serde::Serialize)]
+struct DynColumns {
+    status: Vec<Option<invdyn::DynStatus>>,
+    equations_of_motion: Vec<f64>,
+    position: Vec<f64>,
+    velocity: Vec<f64>,
+    acceleration: Vec<f64>,
+}
+
+impl DynColumns {
+    fn of(frames: usize, d: &invdyn::TrialDynamics) -> DynColumns {
+        let f: Vec<Option<&invdyn::FrameDynamics>> = (0..frames).map(|k| d.frames.get(k)).collect();
+        let res = |g: fn(&invdyn::FrameResiduals) -> f64| -> Vec<f64> {
+            f.iter()
+                .map(|x| x.map_or(f64::NAN, |x| g(&x.residuals)))
+                .collect()
+        };
+        DynColumns {
+            status: f.iter().map(|x| x.map(|x| x.status)).collect(),
+            equations_of_motion: res(|r| r.equations_of_motion),
+            position: res(|r| r.position),
+            velocity: res(|r| r.velocity),
+            acceleration: res(|r| r.acceleration),
+        }
+    }
+}
+
+/// The per-frame record of report.json, column by column (compact for long trials): for
+/// every frame its number, time and flag; per stage (ik, position, velocity, acceleration)
+/// status, iterations and max|C| before/after; per inverse dynamics (corrected,
+/// filtered-only) status and residuals. Non-finite values are `null`.
+pub fn frames_columns(o: &Outcome) -> Value {
+    #[derive(serde::Serialize)]
+    struct Columns<'a> {
+        frame: Vec<usize>,
+        time: &'a [f64],
+        flagged: Vec<bool>,
+        ik: StageColumns,
+        position: StageColumns,
+        velocity: StageColumns,
+        acceleration: StageColumns,
+        dynamics: DynColumns,
+        dynamics_filtered_only: DynColumns,
+    }
+    let n = o.time.len();
+    let c = Columns {
+        frame: (0..n).collect(),
+        time: &o.time,
+        flagged: (0..n)
+            .map(|k| o.flagged_frames.binary_search(&k).is_ok())
+            .collect(),
+        ik: StageColumns::of(n, |k| o.ik_reports.get(k)),
+        position: StageColumns::of(n, |k| o.position_reports.get(k)),
+        velocity: StageColumns::of(n, |k| o.rate_reports.get(k).map(|r| &r.velocity)),
+        acceleration: StageColumns::of(n, |k| o.rate_reports.get(k).map(|r| &r.acceleration)),
+        dynamics: DynColumns::of(n, &o.loads),
+        dynamics_filtered_only: DynColumns::of(n, &o.baseline_loads),
+    };
+    serde_json::to_value(&c).unwrap_or(Value::Null)
+}
+
+/// `report` (a JSON object) pretty-printed with `key: value` appended as its last member,
+/// `value` printed compactly (one line), and a final newline.
+pub fn pretty_with_compact(report: &Value, key: &str, value: &Value) -> serde_json::Result<String> {
+    let mut text = serde_json::to_string_pretty(report)?;
+    let tail = serde_json::to_string(value)?;
+    let k = serde_json::to_string(key)?;
+    match text.rfind('}') {
+        Some(end) if report.as_object().is_some() => {
+            text.truncate(end);
+            let body = text.trim_end();
+            let sep = if body.ends_with('{') { "" } else { "," };
+            Ok(format!("{body}{sep}\n  {k}: {tail}\n}}\n"))
+        }
+        _ => Ok(text + "\n"),
+    }
+}
+
 /// Header of `frames.csv`: one row per frame, the status of every stage as a code (see
 /// [`status_code`]), iterations and max|C| before / after.
 pub fn frames_header() -> Vec<String> {
@@ -430,4 +537,27 @@ pub fn corrected_beats_filtered(e_f: &ErrorSet, e_c: &ErrorSet) -> bool {
         && e_c.force_mean < e_f.force_mean
         && e_c.torque_mean < e_f.torque_mean
         && e_c.max_constraint < e_f.max_constraint
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pretty_with_compact;
+    use serde_json::{json, Value};
+
+    #[test]
+    fn appends_a_compact_member_and_stays_valid_json() {
+        let r = json!({"a": 1, "b": {"c": [1, 2]}});
+        let v = json!({"x": [1.5, null, 3], "s": ["converged"]});
+        let t = pretty_with_compact(&r, "frames", &v).expect("text");
+        let back: Value = serde_json::from_str(&t).expect("valid JSON");
+        assert_eq!(back["a"], 1);
+        assert_eq!(back["b"]["c"][1], 2);
+        assert_eq!(back["frames"], v);
+        assert!(t.ends_with("}\n"));
+        let empty = pretty_with_compact(&json!({}), "frames", &v).expect("text");
+        assert_eq!(
+            serde_json::from_str::<Value>(&empty).expect("valid")["frames"],
+            v
+        );
+    }
 }

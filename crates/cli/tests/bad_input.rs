@@ -345,6 +345,8 @@ fn gaps_are_filled_or_flagged_and_the_rest_is_processed() {
             .filter_map(|v| v.as_u64())
             .collect();
         assert_eq!(flagged, (100..131).collect::<Vec<u64>>(), "{name}");
+        assert_eq!(r["frames"]["flagged"][110], true);
+        assert_eq!(r["frames"]["flagged"][99], false);
         // flagged frames are listed among the problem frames, with their record
         let problems = r["problem_frames"].as_array().expect("problem frames");
         let f110 = problems

@@ -147,6 +147,7 @@ fn outputs_have_the_truth_layouts() {
         "gaps",
         "summary",
         "problem_frames",
+        "frames",
         "smoothing",
         "timings_s",
         "outputs",
@@ -154,8 +155,18 @@ fn outputs_have_the_truth_layouts() {
         assert!(!r[key].is_null(), "report.json lacks {key}");
     }
     assert!(r["accuracy"].is_null());
-    // every frame converged: no problem frames; the per-frame record is frames.csv
+    // every frame converged: no problem frames; the per-frame record, column by column
     assert_eq!(r["problem_frames"].as_array().map(|a| a.len()), Some(0));
+    let fr = &r["frames"];
+    assert_eq!(fr["frame"].as_array().map(|a| a.len()), Some(201));
+    assert_eq!(fr["position"]["status"][7], "converged");
+    assert!(fr["position"]["iterations"][7].as_u64().is_some());
+    assert!(fr["ik"]["after"][7].as_f64().is_some_and(|v| v < 1e-10));
+    assert!(fr["dynamics"]["equations_of_motion"][7]
+        .as_f64()
+        .is_some_and(|v| v < 1e-6));
+    assert_eq!(fr["dynamics_filtered_only"]["status"][7], "solved");
+    // and the same in frames.csv
     let text = std::fs::read_to_string(out.join("frames.csv")).expect("frames.csv");
     let mut rdr = csv::Reader::from_reader(text.as_bytes());
     let header: Vec<String> = rdr

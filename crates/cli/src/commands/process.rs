@@ -554,8 +554,14 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         "smoothing": outcome.smoothing,
         "problem_frames": cli::report::problem_frames_json(&outcome),
     });
-    let text = serde_json::to_string_pretty(&report)?;
-    cli::io::write_text(&report_path, &(text + "\n"), &inputs)?;
+    // Pretty-printed, except the per-frame columns (last key), which stay on one line each
+    // block so that long trials keep a small, readable file.
+    let text = cli::report::pretty_with_compact(
+        &report,
+        "frames",
+        &cli::report::frames_columns(&outcome),
+    )?;
+    cli::io::write_text(&report_path, &text, &inputs)?;
     progress.done();
 
     Ok(Processed {
