@@ -231,17 +231,28 @@ struct Store<const D: usize> {
     pf: Vec<M<D>>,
 }
 
+/// Steps between two tests of the pruning bound of a likelihood pass.
+const PRUNE_CHECK: usize = 64;
+
 /// Steps between two tests for the steady state of the Riccati recursion.
 const STEADY_CHECK: usize = 8;
 
 /// Kalman filter pass with r = 1; returns −2 log L (σ² concentrated out, the first D —
 /// diffuse — innovations left out) and σ̂², storing the moments when `store` is given.
+///
+/// `prune`: the pass stops early, returning −2 log L = +∞, as soon as a lower bound of its
+/// final value exceeds `prune` (+∞: never). With n the final number of innovations used,
+/// −2 log L = n ln(Σ e²/S / n) + Σ ln S, and both sums only grow (S = P₀₀ + 1 ≥ 1), so the
+/// value computed from the partial sums is a lower bound: a pass that cannot beat the best
+/// value of a search is cut short, and the search's result is unchanged.
 fn kalman<const D: usize>(
     y: &[f64],
     h: f64,
     lambda: f64,
+    prune: f64,
     mut store: Option<&mut Store<D>>,
 ) -> Option<(f64, f64)> {
+    let n_final = y.iter().filter(|v| v.is_finite()).count().saturating_sub(D) as f64;
     let (f, q) = model::<D>(h, lambda);
     let (mut x, mut p) = prior::<D>();
     let mut sum_e2 = 0.0;
@@ -357,6 +368,19 @@ fn kalman<const D: usize>(
             s.xf[k] = x;
             s.pf[k] = p;
         }
+        if prune.is_finite() && k % PRUNE_CHECK == PRUNE_CHECK - 1 && n_final >= 2.0 {
+            let (e2, logs) = match &steady {
+                Some((_, _, sv, _)) => (
+                    sum_e2 + steady_e2 / sv,
+                    sum_logs + steady_steps as f64 * sv.ln(),
+                ),
+                None => (sum_e2, sum_logs),
+            };
+            let bound = n_final * (e2 / n_final).max(1e-300).ln() + logs;
+            if bound > prune + 1e-9 * prune.abs() {
+                return Some((f64::INFINITY, f64::NAN));
+            }
+        }
     }
     flush(
         &steady,
@@ -413,19 +437,23 @@ const SEARCH_TOL: f64 = 0.005;
 /// (parabolic interpolation, golden-section steps where a parabola is not trusted) in the
 /// two grid cells around the best point, to [`SEARCH_TOL`]. An objective value that is not
 /// finite (a failed filter pass) only ever triggers golden-section steps.
-fn search(objective: &dyn Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
+fn search(objective: &dyn Fn(f64, f64) -> f64, lo: f64, hi: f64) -> f64 {
     let steps = 8;
-    let mut best = (lo, f64::INFINITY);
-    for i in 0..=steps {
+    let mut best = (hi, f64::INFINITY);
+    // From the largest λ down, each pass pruned by the best value so far (`kalman`): the
+    // smallest λ, whose filter transient lasts longest, rarely run to the end. Only the best
+    // grid point matters, and pruning never changes which one it is.
+    for i in (0..=steps).rev() {
         let ll = lo + (hi - lo) * i as f64 / steps as f64;
-        let v = objective(ll);
+        let v = objective(ll, best.1);
         if v < best.1 {
             best = (ll, v);
         }
     }
     let w = (hi - lo) / steps as f64;
     let (a, b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
-    brent(objective, a, b, best, SEARCH_TOL)
+    let exact = |ll: f64| objective(ll, f64::INFINITY);
+    brent(&exact, a, b, best, SEARCH_TOL)
 }
 
 /// Brent's minimisation (R. P. Brent, *Algorithms for Minimization without Derivatives*,
@@ -523,8 +551,9 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
     let log_lambda = match settings.log_lambda {
         Some(v) => v,
         None => {
-            let obj =
-                |ll: f64| kalman::<D>(y, dt, 10f64.powf(ll), None).map_or(f64::INFINITY, |v| v.0);
+            let obj = |ll: f64, prune: f64| {
+                kalman::<D>(y, dt, 10f64.powf(ll), prune, None).map_or(f64::INFINITY, |v| v.0)
+            };
             search(
                 &obj,
                 settings.log_lambda_range[0],
@@ -540,7 +569,7 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
         xf: vec![[0.0; D]; n],
         pf: vec![[[0.0; D]; D]; n],
     };
-    let (_, sigma2) = kalman::<D>(y, dt, lambda, Some(&mut store))?;
+    let (_, sigma2) = kalman::<D>(y, dt, lambda, f64::INFINITY, Some(&mut store))?;
     let xs = rts(&store, dt, lambda)?;
     Some(Smoothed {
         value: xs.iter().map(|x| y0 + scale * x[0]).collect(),
