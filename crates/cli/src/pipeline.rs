@@ -531,21 +531,21 @@ pub fn process_trial(
     // 2. Measured coordinates (eq. 19).
     let map = MarkerMap::new(model);
     let mut measured = vec![0.0; frames * n];
-    let mut flagged = Vec::new();
-    {
-        let mut fits = vec![BodyFit::Missing; model.bodies.len()];
-        for k in 0..frames {
-            map.measured_coordinates(
-                model,
-                &markers[k * nm..(k + 1) * nm],
-                &mut measured[k * n..(k + 1) * n],
-                &mut fits,
-            );
-            if fits.contains(&BodyFit::Missing) {
-                flagged.push(k);
+    // frames in parallel (64 a task, one fit buffer a task); flagged = a body without fit
+    let mut missing = vec![false; frames];
+    measured
+        .par_chunks_mut(n * 64)
+        .zip(missing.par_chunks_mut(64))
+        .enumerate()
+        .for_each(|(t, (qc, mc))| {
+            let mut fits = vec![BodyFit::Missing; model.bodies.len()];
+            for (j, (qf, m)) in qc.chunks_mut(n).zip(mc.iter_mut()).enumerate() {
+                let k = t * 64 + j;
+                map.measured_coordinates(model, &markers[k * nm..(k + 1) * nm], qf, &mut fits);
+                *m = fits.contains(&BodyFit::Missing);
             }
-        }
-    }
+        });
+    let flagged: Vec<usize> = (0..frames).filter(|&k| missing[k]).collect();
     lap("measured_coordinates", &mut timings);
 
     // 3. Parameters.

@@ -461,20 +461,28 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         let files = cli::plots::write_plots(&plot_dir, &model, &outcome, truth.as_ref(), &inputs)?;
         Ok((files, t.elapsed().as_secs_f64()))
     };
-    let ((trc, frames), ((corr, base), plots)) = rayon::join(
-        || rayon::join(write_trc, write_frames),
-        || {
-            rayon::join(
-                || {
-                    rayon::join(
-                        || write_pair(out, &outcome.corrected, &outcome.loads),
-                        || write_pair(&fo, &outcome.baseline, &outcome.baseline_loads),
-                    )
-                },
-                write_plots,
-            )
-        },
-    );
+    // One thread per output: the formatting inside runs on the rayon pool, while a thread
+    // that waits for its file to reach the disk (fsync before the rename) blocks no worker.
+    let (trc, frames, corr, base, plots) = std::thread::scope(|sc| {
+        let trc = sc.spawn(write_trc);
+        let frames = sc.spawn(write_frames);
+        let corr = sc.spawn(|| write_pair(out, &outcome.corrected, &outcome.loads));
+        let base = sc.spawn(|| write_pair(&fo, &outcome.baseline, &outcome.baseline_loads));
+        let plots = sc.spawn(write_plots);
+        let join = |h: std::thread::ScopedJoinHandle<'_, anyhow::Result<Vec<PathBuf>>>| {
+            h.join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("an output writer panicked")))
+        };
+        (
+            join(trc),
+            join(frames),
+            join(corr),
+            join(base),
+            plots
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
+        )
+    });
     let mut outputs = Vec::new();
     outputs.extend(trc?);
     outputs.extend(corr?);
