@@ -364,7 +364,8 @@ where
     let blocks: Vec<String> = starts
         .par_iter()
         .map(|&k0| {
-            let mut b = String::with_capacity(CSV_BLOCK * header.len() * 20);
+            // 25 bytes a value: the longest shortest-round-trip decimals plus the comma
+            let mut b = String::with_capacity(CSV_BLOCK * header.len() * 25);
             let mut row = Vec::with_capacity(header.len());
             for k in k0..(k0 + CSV_BLOCK).min(n_rows) {
                 row.clear();

@@ -322,7 +322,7 @@ fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError>
         .collect::<Vec<_>>()
         .par_chunks(256)
         .map(|ks| {
-            let mut b = String::with_capacity(ks.len() * (m * 3 * 12 + 16));
+            let mut b = String::with_capacity(ks.len() * (m * 3 * 25 + 32));
             for &k in ks {
                 let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
                 for j in 0..m {
