@@ -116,8 +116,22 @@ fn variants() -> Vec<(String, ProcessSettings)> {
             },
         ),
         (
-            "**default**: IK first, spline m = 5 on joint angles, ends blended over 0.1 s".into(),
+            "**default**: IK first, spline m = 5 on joint angles, ends blended over 0.1 s (weight 0.5)".into(),
             d.clone(),
+        ),
+        (
+            "the same, end weight 1 (the natural-coordinate estimate alone at the ends)".into(),
+            ProcessSettings {
+                end_blend_weight: 1.0,
+                ..d.clone()
+            },
+        ),
+        (
+            "the same, end weight 0.75".into(),
+            ProcessSettings {
+                end_blend_weight: 0.75,
+                ..d.clone()
+            },
         ),
         (
             "the same without the end blend".into(),

@@ -115,9 +115,13 @@ pub struct ProcessSettings {
     /// Inverse dynamics.
     pub invdyn: InvDynSettings,
     /// `joint_angles` sequence: over the first and last `end_blend_s` seconds the result is
-    /// blended (raised-cosine weight, 1 at the trial's ends, 0 at `end_blend_s`) with the
-    /// spline of the inverse-kinematics natural coordinates, then projected (0: off).
+    /// blended with the spline of the inverse-kinematics natural coordinates, then projected
+    /// (0: off). The weight of the latter is `end_blend_weight` at the trial's ends and falls
+    /// to 0 at `end_blend_s` (raised cosine).
     pub end_blend_s: f64,
+    /// Weight of the natural-coordinate estimate at the trial's ends, 0–1 (default 0.5: the
+    /// mean of the two estimates).
+    pub end_blend_weight: f64,
 }
 
 impl Default for ProcessSettings {
@@ -142,13 +146,17 @@ impl Default for ProcessSettings {
             max_gap_frames: 10,
             invdyn: InvDynSettings::default(),
             end_blend_s: DEFAULT_END_BLEND_S,
+            end_blend_weight: DEFAULT_END_BLEND_WEIGHT,
         }
     }
 }
 
-/// Default [`ProcessSettings::end_blend_s`], s: measured best over 144 synthetic trials
+/// Default [`ProcessSettings::end_blend_s`], s: measured over 144 synthetic trials
 /// (docs/ACCURACY.md, "The trial ends").
 pub const DEFAULT_END_BLEND_S: f64 = 0.1;
+
+/// Default [`ProcessSettings::end_blend_weight`] (docs/ACCURACY.md, "The trial ends").
+pub const DEFAULT_END_BLEND_WEIGHT: f64 = 0.5;
 
 /// Length of the end segments smoothed for the end blend ([`ProcessSettings::end_blend_s`]),
 /// s (at least 10 × the blend).
@@ -189,6 +197,12 @@ impl ProcessSettings {
                 filter.validate().map_err(|x| e(x.to_string()))?
             }
             Smoother::Spline(s) => s.validate().map_err(e)?,
+        }
+        if !(0.0..=1.0).contains(&self.end_blend_weight) {
+            return Err(e(format!(
+                "end_blend_weight must be between 0 and 1, got {}",
+                self.end_blend_weight
+            )));
         }
         if !(self.end_blend_s.is_finite() && self.end_blend_s >= 0.0) {
             return Err(e(format!(
@@ -693,7 +707,9 @@ pub fn process_trial(
                         if d >= tb {
                             continue;
                         }
-                        let w = 0.5 * (1.0 + (std::f64::consts::PI * d / tb).cos());
+                        let w = settings.end_blend_weight
+                            * 0.5
+                            * (1.0 + (std::f64::consts::PI * d / tb).cos());
                         for (a, b) in [
                             (&mut k.q, &kn.q),
                             (&mut k.qd, &kn.qd),

@@ -102,8 +102,8 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
     if s.sequence == crate::pipeline::Sequence::JointAngles {
         v.push(if s.end_blend_s > 0.0 {
             format!(
-                "trial ends: blended with the natural-coordinate spline over {} s",
-                s.end_blend_s
+                "trial ends: blended with the natural-coordinate spline over {} s (its weight {} at the ends)",
+                s.end_blend_s, s.end_blend_weight
             )
         } else {
             "trial ends: no blend".into()

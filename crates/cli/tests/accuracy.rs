@@ -129,7 +129,7 @@ fn corrected_loads_beat_filtered_only_at_every_noise_level_all_frames_and_interi
     // SPEC trial plus seeded noise of σ = 1, 3, 10 mm, 4 seeds each; the independent
     // engine's truth), corrected reaction forces and torques beat the filtered-only ones,
     // interior and all frames (means over the seeds). Measured on 2026-12-12 (torque, all
-    // frames, corrected vs filtered-only): 0.079 vs 0.137, 0.175 vs 0.306, 0.400 vs 1.065.
+    // frames, corrected vs filtered-only): 0.094 vs 0.137, 0.155 vs 0.306, 0.413 vs 1.065.
     let model = model();
     let truth = Truth::read(&shared().join("bench/four_dof"), &model).expect("truth");
     for sigma_mm in [1.0, 3.0, 10.0] {

@@ -67,6 +67,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         platform_bodies: Vec::new(),
         max_gap_frames: None,
         end_blend_s: None,
+        end_blend_weight: None,
         truth: Some(input.clone()),
         trim_s: 0.1,
         out: args.out.clone(),

@@ -86,6 +86,10 @@ pub struct Args {
     /// with the spline of the inverse-kinematics natural coordinates (default 0.1; 0: off).
     #[arg(long = "end-blend-s")]
     pub end_blend_s: Option<f64>,
+    /// Weight (0–1) of the natural-coordinate estimate at the trial's very ends in that blend
+    /// (default 0.5).
+    #[arg(long = "end-blend-weight")]
+    pub end_blend_weight: Option<f64>,
     /// A directory with truth_natural.csv and truth_loads.csv: compare and plot against it.
     #[arg(long)]
     pub truth: Option<PathBuf>,
@@ -242,6 +246,10 @@ pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<Str
     if let Some(b) = args.end_blend_s {
         s.end_blend_s = b;
         origin.push("--end-blend-s".into());
+    }
+    if let Some(w) = args.end_blend_weight {
+        s.end_blend_weight = w;
+        origin.push("--end-blend-weight".into());
     }
     s.validate().map_err(cli::io::flat)?;
     Ok((s, origin))
