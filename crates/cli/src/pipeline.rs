@@ -2,13 +2,21 @@
 //! projection (positions, velocities, accelerations) → inverse dynamics, and beside it the
 //! filtered-only baseline (the same smoothing, no projection).
 //!
-//! Two orders of operations are available (docs/ACCURACY.md compares them):
+//! Four orders of operations are available (docs/ACCURACY.md compares them):
+//! * `joint_angles` (the default) — project the raw measured coordinates in the marker
+//!   metric (inverse kinematics in natural coordinates, eq. 20), smooth the joint angles of
+//!   the consistent frames (maximum-likelihood spline), drive the model through them; over
+//!   the first and last `end_blend_s` (0.1 s) average the result with the spline of the
+//!   natural coordinates (weight `end_blend_weight` = 0.5 at the ends, raised cosine);
+//!   project positions and rates (eqs. 20–22);
 //! * `filter_then_project` — the paper: smooth the measured coordinates, estimate the
 //!   parameters, project every frame (eq. 20), differentiate the corrected positions, project
 //!   the rates (eqs. 21–22);
 //! * `project_then_smooth` — first project the raw measured coordinates in the marker metric
 //!   (inverse kinematics in natural coordinates: the markers move least), then smooth the
-//!   consistent coordinates, then project positions and rates again.
+//!   consistent coordinates, then project positions and rates again;
+//! * `driven` — Silva and Ambrósio: the joint angles smoothed and the model driven through
+//!   them by the `driven` crate's Newton analysis.
 
 use filter::{Cutoff, FilterSettings, SplineSettings};
 use invdyn::{ExternalForceSeries, InvDynSettings, TrialDynamics};
