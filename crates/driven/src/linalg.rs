@@ -1,6 +1,6 @@
-//! A small dense LU factorisation with partial pivoting (row-major, in place, no allocation
-//! after construction): the square systems here are 48×48 (eq. 14) and 92×92 (index-1
-//! forward dynamics) for the benchmark.
+//! The buffers of a small dense LU factorisation with partial pivoting (row-major, in place,
+//! no allocation after construction; the arithmetic is `invdyn::dense`'s): the square
+//! systems here are 48×48 (eq. 14) and 92×92 (index-1 forward dynamics) for the benchmark.
 
 /// LU factors of a square matrix, P A = L U, stored in place.
 #[derive(Clone, Debug)]
@@ -24,69 +24,15 @@ impl Lu {
         &mut self.a
     }
 
-    /// Factors the matrix in place. Returns false when a pivot is not finite or at most
-    /// `rel_tol` times the largest entry of the matrix (numerically singular).
+    /// Factors the matrix in place (`invdyn::dense::lu_factor`). Returns false when a pivot
+    /// is not finite or at most `rel_tol` times the largest entry of the matrix.
     pub(crate) fn factor(&mut self, rel_tol: f64) -> bool {
-        let n = self.n;
-        let a = &mut self.a;
-        let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        if !scale.is_finite() || scale == 0.0 {
-            return false;
-        }
-        for k in 0..n {
-            let mut p = k;
-            let mut best = a[k * n + k].abs();
-            for i in k + 1..n {
-                let v = a[i * n + k].abs();
-                if v > best {
-                    best = v;
-                    p = i;
-                }
-            }
-            if !(best.is_finite() && best > rel_tol * scale) {
-                return false;
-            }
-            self.piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(k * n + j, p * n + j);
-                }
-            }
-            let d = 1.0 / a[k * n + k];
-            for i in k + 1..n {
-                let l = a[i * n + k] * d;
-                a[i * n + k] = l;
-                if l != 0.0 {
-                    for j in k + 1..n {
-                        a[i * n + j] -= l * a[k * n + j];
-                    }
-                }
-            }
-        }
-        true
+        invdyn::dense::lu_factor(&mut self.a, self.n, &mut self.piv, rel_tol)
     }
 
     /// Solves A x = b in place (b ← x) with the last successful factorisation.
     pub(crate) fn solve(&self, b: &mut [f64]) {
-        let n = self.n;
-        let a = &self.a;
-        for k in 0..n {
-            b.swap(k, self.piv[k]);
-        }
-        for i in 0..n {
-            let mut s = b[i];
-            for j in 0..i {
-                s -= a[i * n + j] * b[j];
-            }
-            b[i] = s;
-        }
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                s -= a[i * n + j] * b[j];
-            }
-            b[i] = s / a[i * n + i];
-        }
+        invdyn::dense::lu_solve(&self.a, self.n, &self.piv, b)
     }
 }
 

@@ -4,8 +4,8 @@
 //! (12 × 12 blocks, [`lu_factor_scaled`]).
 
 /// Factorises the row-major n × n matrix `a` in place (PA = LU, unit lower L) and records
-/// the row permutation in `piv`. Returns false when a pivot is below `tol` times the largest
-/// absolute entry of the matrix (numerically singular).
+/// the row permutation in `piv`. Returns false when a pivot is not finite or at most `tol`
+/// times the largest absolute entry of the matrix (numerically singular).
 pub fn lu_factor(a: &mut [f64], n: usize, piv: &mut [usize], tol: f64) -> bool {
     let scale = a[..n * n].iter().fold(0.0f64, |m, x| m.max(x.abs()));
     lu_factor_scaled(a, n, piv, tol, scale)
@@ -28,7 +28,8 @@ pub fn lu_factor_scaled(a: &mut [f64], n: usize, piv: &mut [usize], tol: f64, sc
             }
         }
         piv[k] = p;
-        if best <= tol * scale {
+        // `!(a > b)` also catches a NaN pivot
+        if !(best > tol * scale) || !best.is_finite() {
             return false;
         }
         if p != k {
@@ -102,5 +103,7 @@ mod tests {
         let mut a = [1.0, 2.0, 2.0, 4.0];
         let mut piv = [0; 2];
         assert!(!lu_factor(&mut a, 2, &mut piv, 1e-12));
+        let mut nan = [1.0, f64::NAN, 2.0, 4.0];
+        assert!(!lu_factor(&mut nan, 2, &mut piv, 1e-12));
     }
 }

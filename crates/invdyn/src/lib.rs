@@ -34,7 +34,7 @@
 //! force, point of application in the global frame, optional free moment) resampled to the
 //! kinematics' time base by linear interpolation (zero outside the series' time span).
 
-mod dense;
+pub mod dense;
 mod forces;
 mod nullspace;
 
