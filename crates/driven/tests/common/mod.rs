@@ -3,20 +3,14 @@
 
 use std::path::PathBuf;
 
-pub fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-}
+// shared(), model(), the CSV reader (and the truth_natural reader) are natcoord's test helpers
+#[path = "../../../natcoord/tests/common/mod.rs"]
+mod base;
+#[allow(unused_imports)]
+pub use base::{model, shared, truth_natural};
 
 pub fn bench(name: &str) -> PathBuf {
     shared().join("bench/four_dof").join(name)
-}
-
-/// The example model file (the SPEC mechanism).
-pub fn model() -> natcoord::Model {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json");
-    natcoord::Model::from_file(p).expect("example model")
 }
 
 pub fn model_json() -> String {
@@ -24,43 +18,9 @@ pub fn model_json() -> String {
     std::fs::read_to_string(p).expect("model json")
 }
 
-/// A comma-separated table with one header row.
+/// A comma-separated table of the benchmark directory with one header row.
 pub fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(bench(name)).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
-
-/// truth_natural.csv: (time, q, qd, qdd) per frame, 48 each.
-pub fn truth_natural() -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let (h, rows) = read_csv("truth_natural.csv");
-    assert_eq!(h.len(), 145);
-    rows.into_iter()
-        .map(|r| {
-            let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
-            for b in 0..4 {
-                let o = 1 + 36 * b;
-                q.extend_from_slice(&r[o..o + 12]);
-                qd.extend_from_slice(&r[o + 12..o + 24]);
-                qdd.extend_from_slice(&r[o + 24..o + 36]);
-            }
-            (r[0], q, qd, qdd)
-        })
-        .collect()
+    base::read_csv(bench(name))
 }
 
 /// truth_joints.csv: (time, q, qd, qdd) per frame, 4 each.

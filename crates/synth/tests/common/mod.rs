@@ -3,42 +3,19 @@
 
 use std::path::PathBuf;
 
-pub fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-}
+// shared(), model(), the CSV reader (and the truth_natural reader) are natcoord's test helpers
+#[path = "../../../natcoord/tests/common/mod.rs"]
+mod base;
+#[allow(unused_imports)]
+pub use base::{model, shared};
 
 pub fn bench(name: &str) -> PathBuf {
     shared().join("bench/four_dof").join(name)
 }
 
-/// The example model file (the SPEC mechanism), read from disk independently of the
-/// built-in copy.
-pub fn model() -> natcoord::Model {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json");
-    natcoord::Model::from_file(p).expect("example model")
-}
-
-/// A comma-separated table with one header row.
+/// A comma-separated table of the benchmark directory with one header row.
 pub fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(bench(name)).expect("open csv");
-    let header = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (header, rows)
+    base::read_csv(bench(name))
 }
 
 /// Minimal reader of the benchmark's TRC (tab separated, 5 header lines, millimetres):
