@@ -231,6 +231,23 @@ fn invalid_settings_name_file_and_line() {
         &["--order", "12"],
     ))
     .stderr(predicate::str::contains("invalid settings"));
+    // (a negative number needs `=`: `--end-blend-s -0.1` is a usage error of its own)
+    for (arg, says) in [
+        (
+            "--end-blend-weight=1.5",
+            "end_blend_weight must be between 0 and 1",
+        ),
+        ("--end-blend-s=-0.1", "end_blend_s must be a finite number"),
+    ] {
+        fails_cleanly(process(
+            &model_path(),
+            &noisy(),
+            None,
+            &dir.path().join("out"),
+            &[arg],
+        ))
+        .stderr(predicate::str::contains(says));
+    }
 }
 
 #[test]
