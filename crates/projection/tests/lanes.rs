@@ -186,3 +186,54 @@ fn the_avx2_and_baseline_builds_agree_bit_for_bit() {
     let b = run(false, &mut lw);
     assert!(a == b, "the two builds differ");
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 32, ..proptest::prelude::ProptestConfig::default() })]
+
+    /// Any batch (1 to LANES frames, random truth frames perturbed by up to 5 mm / 0.05,
+    /// any built-in metric, with or without chord steps) lands on the manifold and equals
+    /// the one-frame solver lane by lane.
+    #[test]
+    fn any_batch_lands_on_the_manifold_and_equals_one_frame_at_a_time(
+        k in 1usize..=LANES,
+        first in 0usize..201,
+        seed in proptest::prelude::any::<u64>(),
+        amp in 1e-4f64..5e-3,
+        kind in 0usize..4,
+        chord in 0usize..3,
+    ) {
+        let model = common::model();
+        let truth = common::truth_natural();
+        let kind = common::kinds()[kind].clone();
+        let metric = Metric::new(&model, &kind).expect("metric");
+        let s = ProjectionSettings { metric: kind, chord_steps: chord, ..Default::default() };
+        let mut rng = common::Normal::new(seed);
+        let mut q0 = Vec::with_capacity(k * N);
+        for j in 0..k {
+            let f = &truth[(first + 37 * j) % truth.len()];
+            q0.extend(f.q.iter().map(|x| x + amp * rng.sample()));
+        }
+        let mut lanes = q0.clone();
+        let rep0 = FrameReport {
+            status: FrameStatus::NonFinite,
+            iterations: 0,
+            max_violation_before: 0.0,
+            max_violation_after: 0.0,
+        };
+        let mut rl = vec![rep0; k];
+        let mut lw = LaneWorkspace::new(&model);
+        project_position_lanes(&metric, &s, &mut lanes, &mut rl, &mut lw);
+        let mut ws = Workspace::new(&model);
+        for j in 0..k {
+            let mut one = q0[j * N..(j + 1) * N].to_vec();
+            let r1 = project_position_frame(&model, &metric, &s, &mut one, &mut ws);
+            proptest::prop_assert_eq!(rl[j].status, FrameStatus::Converged);
+            proptest::prop_assert_eq!(r1.status, rl[j].status);
+            proptest::prop_assert!(rl[j].max_violation_after < s.tolerance);
+            let d = common::max_abs(
+                &one.iter().zip(&lanes[j * N..(j + 1) * N]).map(|(a, b)| a - b).collect::<Vec<_>>(),
+            );
+            proptest::prop_assert!(d < 1e-11, "lane {} differs by {:e}", j, d);
+        }
+    }
+}
