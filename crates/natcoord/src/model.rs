@@ -860,15 +860,16 @@ impl Model {
         for (j, joint) in self.joints.iter().enumerate() {
             let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
             let mut first_couple = 0;
-            let dirs: Vec<[f64; 3]> = match joint.kind {
+            // the couple directions (no allocation: at most three)
+            let (dirs, n_dirs): ([[f64; 3]; 3], usize) = match joint.kind {
                 JointKind::Revolute => match self.joint_axis(j, q) {
-                    Some(w) => vec![w],
+                    Some(w) => ([w, [0.0; 3], [0.0; 3]], 1),
                     None => {
                         ok = false;
                         continue;
                     }
                 },
-                JointKind::Spherical => axes.to_vec(),
+                JointKind::Spherical => (axes, 3),
                 JointKind::Free => {
                     // rows 0–2: a unit force along x, y, z on the child at the joint point
                     // (generalised force Σ α_k e_d at the point's blocks, eq. 14)
@@ -882,10 +883,10 @@ impl Model {
                         }
                     }
                     first_couple = 3;
-                    axes.to_vec()
+                    (axes, 3)
                 }
             };
-            for (kk, w) in dirs.iter().enumerate() {
+            for (kk, w) in dirs[..n_dirs].iter().enumerate() {
                 let k = kk + first_couple;
                 let row =
                     &mut out[(joint.driver_offset + k) * n..(joint.driver_offset + k + 1) * n];
