@@ -224,11 +224,27 @@ fn prior<const D: usize>() -> ([f64; D], M<D>) {
     ([0.0; D], p)
 }
 
+/// The filter's moments for the RTS pass: per step the predicted and filtered states, and
+/// an index into `cov`, the (predicted, filtered) covariance pairs. In the steady state the
+/// pair repeats, so its index does: the table holds only the transients (a few hundred
+/// pairs instead of one per sample, which for 6001 samples and m = 5 saves ≈ 2.4 MB of
+/// fresh memory per channel).
 struct Store<const D: usize> {
     xp: Vec<[f64; D]>,
-    pp: Vec<M<D>>,
     xf: Vec<[f64; D]>,
-    pf: Vec<M<D>>,
+    idx: Vec<u32>,
+    cov: Vec<(M<D>, M<D>)>,
+}
+
+impl<const D: usize> Store<D> {
+    fn new(n: usize) -> Store<D> {
+        Store {
+            xp: vec![[0.0; D]; n],
+            xf: vec![[0.0; D]; n],
+            idx: vec![0; n],
+            cov: Vec::new(),
+        }
+    }
 }
 
 /// Steps between two tests of the pruning bound of a likelihood pass.
@@ -278,6 +294,7 @@ fn kalman<const D: usize>(
         *k = 0;
     };
     let mut last_pp: Option<M<D>> = None;
+    let mut steady_idx = 0u32;
     for (k, &yk) in y.iter().enumerate() {
         if k > 0 {
             let mut xp = [0.0; D];
@@ -291,12 +308,16 @@ fn kalman<const D: usize>(
                 p = propagate(&f, &p, &q);
             }
         }
+        let steady_at_start = steady.is_some();
+        // the predicted covariance of this step (kept only for the RTS pass)
+        let mut pp_k = [[0.0; D]; D];
         if let Some(s) = store.as_deref_mut() {
             s.xp[k] = x;
-            s.pp[k] = match &steady {
-                Some((pp, ..)) => *pp,
-                None => p,
-            };
+            if !steady_at_start {
+                pp_k = p;
+            } else if let Some((pp, ..)) = &steady {
+                pp_k = *pp;
+            }
         }
         if yk.is_finite() {
             let e = yk - x[0];
@@ -366,7 +387,16 @@ fn kalman<const D: usize>(
         }
         if let Some(s) = store.as_deref_mut() {
             s.xf[k] = x;
-            s.pf[k] = p;
+            if steady_at_start && steady.is_some() {
+                // the steady pair, stored at the step the steady state began
+                s.idx[k] = steady_idx;
+            } else {
+                s.cov.push((pp_k, p));
+                s.idx[k] = (s.cov.len() - 1) as u32;
+                if steady.is_some() {
+                    steady_idx = s.idx[k];
+                }
+            }
         }
         if prune.is_finite() && k % PRUNE_CHECK == PRUNE_CHECK - 1 && n_final >= 2.0 {
             let (e2, logs) = match &steady {
@@ -410,10 +440,10 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
     for k in (0..n.saturating_sub(1)).rev() {
         // In the filter's steady state the covariances are exact copies: the smoother gain
         // C = P_k|k Fᵀ P_k+1|k⁻¹ is then the previous step's.
-        let same = k + 2 < n && s.pf[k] == s.pf[k + 1] && s.pp[k + 1] == s.pp[k + 2];
+        let same = k + 2 < n && s.idx[k] == s.idx[k + 1] && s.idx[k + 1] == s.idx[k + 2];
         if !same {
-            let inv = inverse(&s.pp[k + 1])?;
-            c = mat_mul(&mat_mul(&s.pf[k], &ft), &inv);
+            let inv = inverse(&s.cov[s.idx[k + 1] as usize].0)?;
+            c = mat_mul(&mat_mul(&s.cov[s.idx[k] as usize].1, &ft), &inv);
         }
         let mut d = [0.0; D];
         for i in 0..D {
@@ -563,12 +593,7 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
     };
     let used_ll = log_lambda - settings.smoothing_factor.log10();
     let lambda = 10f64.powf(used_ll);
-    let mut store = Store::<D> {
-        xp: vec![[0.0; D]; n],
-        pp: vec![[[0.0; D]; D]; n],
-        xf: vec![[0.0; D]; n],
-        pf: vec![[[0.0; D]; D]; n],
-    };
+    let mut store = Store::<D>::new(n);
     let (_, sigma2) = kalman::<D>(y, dt, lambda, f64::INFINITY, Some(&mut store))?;
     let xs = rts(&store, dt, lambda)?;
     Some(Smoothed {
