@@ -91,7 +91,7 @@ fn main() {
         for bodies in [4usize, 8, 16, 32] {
             let model = chain_model(bodies);
             let sym = projection::SparseSymbolic::new(&model);
-            let q0 = noisy_frames(&model, 2_000, 0.003, 5);
+            let q0 = noisy_frames(&model, 20_000, 0.003, 5);
             let r = run(&model, &q0);
             println!(
                 "| {bodies} | {} | {} | {} | {} | {:.2} | {:.2} | {:.2} |",
