@@ -8,74 +8,13 @@
 //! ```
 
 use driven::{SimulationSettings, Stabilization, TorqueInterpolation, TorqueSeries};
-use std::path::PathBuf;
-
-fn bench(name: &str) -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"))
-        .join("bench/four_dof")
-        .join(name)
-}
-
-fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut rdr = csv::Reader::from_path(bench(name)).expect("open csv");
-    let h = rdr
-        .headers()
-        .expect("header")
-        .iter()
-        .map(String::from)
-        .collect();
-    let rows = rdr
-        .records()
-        .map(|r| {
-            r.expect("row")
-                .iter()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    (h, rows)
-}
-
-fn forces(model: &natcoord::Model) -> Vec<invdyn::ExternalForceSeries> {
-    let text = std::fs::read_to_string(bench("external_forces.mot")).expect("mot");
-    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
-    let header: Vec<&str> = lines.next().expect("labels").split_whitespace().collect();
-    let rows: Vec<Vec<f64>> = lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.split_whitespace()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).expect("column");
-    model
-        .forces
-        .iter()
-        .map(|f| {
-            let c3 = |s: [&str; 3]| -> Vec<[f64; 3]> {
-                let idx = s.map(|x| col(&format!("{}_{x}", f.name)));
-                rows.iter().map(|r| idx.map(|i| r[i])).collect()
-            };
-            invdyn::ExternalForceSeries {
-                name: f.name.clone(),
-                body: f.body,
-                time: rows.iter().map(|r| r[0]).collect(),
-                force: c3(["vx", "vy", "vz"]),
-                point: c3(["px", "py", "pz"]),
-                torque: Vec::new(),
-            }
-        })
-        .collect()
-}
+// the shared-benchmark readers of the crate's tests (paths, CSV, the tip-force series)
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::{model, read_csv, truth_forces};
 
 fn main() {
-    let model = natcoord::Model::from_file(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
-    )
-    .expect("model");
+    let model = model();
     let (h, loads) = read_csv("truth_loads.csv");
     let cols: Vec<usize> = model
         .joints
@@ -103,7 +42,7 @@ fn main() {
     let (_, joints) = read_csv("truth_joints.csv");
     let jt: Vec<f64> = joints.iter().map(|r| r[0]).collect();
     let jq: Vec<Vec<f64>> = joints.iter().map(|r| r[1..5].to_vec()).collect();
-    let f = forces(&model);
+    let f = truth_forces(&model);
 
     println!("| stabilisation | torques | dt (s) | angle RMS (rad) | angle max (rad) | max err at 2 s (rad) | max|C| before proj. | max|C| carried | max|C_q q̇| before | max|C_q q̇| carried | wall (ms) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
