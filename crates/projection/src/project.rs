@@ -518,6 +518,26 @@ fn check_same(a: usize, b: usize, what: &str) -> Result<(), ProjectionError> {
     Ok(())
 }
 
+/// Frames of a rate projection's inputs (q, q̇, q̈ of equal length, a multiple of n).
+fn rate_frames(n: usize, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<usize, ProjectionError> {
+    let frames = n_frames(q.len(), n, "q")?;
+    check_same(q.len(), qd.len(), "qd")?;
+    check_same(q.len(), qdd.len(), "qdd")?;
+    Ok(frames)
+}
+
+/// One placeholder report a frame, overwritten by the projection.
+fn rates_reports(frames: usize) -> Vec<RatesReport> {
+    let bad = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
+    vec![
+        RatesReport {
+            velocity: bad,
+            acceleration: bad,
+        };
+        frames
+    ]
+}
+
 /// Velocity projection of every frame (eq. 21), in parallel; `q` and `qd` frames × n.
 ///
 /// # Panics
@@ -566,9 +586,7 @@ pub fn project_accelerations(
 ) -> Vec<FrameReport> {
     let n = model.n_coords();
     let mut run = || -> Result<Vec<FrameReport>, ProjectionError> {
-        let frames = n_frames(q.len(), n, "q")?;
-        check_same(q.len(), qd.len(), "qd")?;
-        check_same(q.len(), qdd.len(), "qdd")?;
+        let frames = rate_frames(n, q, qd, qdd)?;
         let mut reports = vec![FrameReport::bad(FrameStatus::NonFinite, f64::NAN); frames];
         let t = n * FRAMES_PER_TASK;
         qdd.par_chunks_mut(t)
@@ -608,23 +626,11 @@ pub fn project_rates(
     qdd: &mut [f64],
 ) -> Vec<RatesReport> {
     let n = model.n_coords();
-    let checked = n_frames(q.len(), n, "q").and_then(|f| {
-        check_same(q.len(), qd.len(), "qd")?;
-        check_same(q.len(), qdd.len(), "qdd")?;
-        Ok(f)
-    });
-    let frames = match checked {
+    let frames = match rate_frames(n, q, qd, qdd) {
         Ok(f) => f,
         Err(e) => panic!("project_rates: {e}"),
     };
-    let bad = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
-    let mut reports = vec![
-        RatesReport {
-            velocity: bad,
-            acceleration: bad,
-        };
-        frames
-    ];
+    let mut reports = rates_reports(frames);
     let proto = LaneWorkspace::new(model);
     let t = n * FRAMES_PER_TASK;
     qd.par_chunks_mut(t)
@@ -663,17 +669,8 @@ where
     S: Solver<C> + ?Sized,
 {
     let n = c.n_coords();
-    let frames = n_frames(q.len(), n, "q")?;
-    check_same(q.len(), qd.len(), "qd")?;
-    check_same(q.len(), qdd.len(), "qdd")?;
-    let bad = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
-    let mut reports = vec![
-        RatesReport {
-            velocity: bad,
-            acceleration: bad,
-        };
-        frames
-    ];
+    let frames = rate_frames(n, q, qd, qdd)?;
+    let mut reports = rates_reports(frames);
     let t = n * FRAMES_PER_TASK;
     qd.par_chunks_mut(t)
         .zip(qdd.par_chunks_mut(t))
