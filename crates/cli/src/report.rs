@@ -223,17 +223,13 @@ fn frame_has_problem(o: &Outcome, k: usize) -> bool {
 }
 
 /// Per-frame entries of report.json for every frame with a problem (flagged, not converged,
-/// not solved) — the full per-frame record is `frames.csv` ([`frames_table`]).
+/// not solved) — the record of every frame is [`frames_columns`] (and `frames.csv`,
+/// [`frames_table`]).
 pub fn problem_frames_json(o: &Outcome) -> Vec<Value> {
     (0..o.time.len())
         .filter(|&k| frame_has_problem(o, k))
         .map(|k| frame_json(o, k))
         .collect()
-}
-
-/// Per-frame entries for every frame (the layout of [`problem_frames_json`]).
-pub fn frames_json(o: &Outcome) -> Vec<Value> {
-    (0..o.time.len()).map(|k| frame_json(o, k)).collect()
 }
 
 /// Per-stage columns of the per-frame record (one entry per frame; `None` where the stage
