@@ -37,6 +37,17 @@ pub const LANES: usize = 16;
 type V = [f64; LANES];
 const ZERO: V = [0.0; LANES];
 
+/// Which lane vector a product or correction works on.
+#[derive(Clone, Copy)]
+enum Vector {
+    /// Positions q.
+    Q,
+    /// Velocities q̇.
+    Qd,
+    /// Accelerations q̈.
+    Qdd,
+}
+
 /// Per-thread buffers of the lane solver (one batch of [`LANES`] frames).
 #[derive(Clone)]
 pub struct LaneWorkspace {
@@ -190,13 +201,12 @@ fn lane_max_abs(x: &[V], l: usize) -> f64 {
 }
 
 impl LaneWorkspace {
-    /// The Jacobian plan evaluated at the lanes of `x` into `self.jv` (all 3-blocks).
+    /// The Jacobian plan evaluated at the lanes of `self.q` into `self.jv` (all 3-blocks).
     #[inline(always)]
-    fn jacobian_at(&mut self, from_q: bool) {
+    fn jacobian_at_q(&mut self) {
         let sym = &self.sym;
-        let x = if from_q { &self.q } else { &self.xd };
         for t in 0..sym.tgt_off.len() {
-            let v = plan_block(sym, t, x, sym.tgt_const[t], 1.0);
+            let v = plan_block(sym, t, &self.q, sym.tgt_const[t], 1.0);
             let o = sym.tgt_off[t];
             self.jv[o..o + 3].copy_from_slice(&v);
         }
@@ -244,7 +254,7 @@ impl LaneWorkspace {
     /// factor in place. Returns, per lane, whether G was numerically regular.
     #[inline(always)]
     fn factor(&mut self, metric: &Metric, rank_tolerance: f64) -> [bool; LANES] {
-        self.jacobian_at(true);
+        self.jacobian_at_q();
         let sym = &self.sym;
         let m = self.m;
         // ---- Y per pair
@@ -371,11 +381,15 @@ impl LaneWorkspace {
         ok
     }
 
-    /// rhs ← C_q x (banded order) for x = q̇ (`which` = 1) or q̈ (2).
+    /// rhs ← C_q x (banded order) for x = q̇ or q̈.
     #[inline(always)]
-    fn jacobian_mul(&mut self, which: u8) {
+    fn jacobian_mul(&mut self, which: Vector) {
         let sym = &self.sym;
-        let x = if which == 1 { &self.xd } else { &self.xdd };
+        let x = match which {
+            Vector::Q => &self.q,
+            Vector::Qd => &self.xd,
+            Vector::Qdd => &self.xdd,
+        };
         for i in 0..self.m {
             let mut acc = ZERO;
             for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
@@ -392,9 +406,9 @@ impl LaneWorkspace {
     }
 
     /// x ← x − Yᵀ G⁻¹ rhs on the lanes in `mask` (the others are left exactly as they are);
-    /// x = q (`which` = 0), q̇ (1) or q̈ (2).
+    /// x = q, q̇ or q̈.
     #[inline(always)]
-    fn correct(&mut self, which: u8, mask: [bool; LANES]) {
+    fn correct(&mut self, which: Vector, mask: [bool; LANES]) {
         let sym = &self.sym;
         let m = self.m;
         let z = &mut self.z;
@@ -427,9 +441,9 @@ impl LaneWorkspace {
             }
         }
         let x = match which {
-            0 => &mut self.q,
-            1 => &mut self.xd,
-            _ => &mut self.xdd,
+            Vector::Q => &mut self.q,
+            Vector::Qd => &mut self.xd,
+            Vector::Qdd => &mut self.xdd,
         };
         for i in 0..m {
             let mut lam = z[i];
@@ -592,7 +606,7 @@ fn position_lanes(
         }
         ws.q_prev.copy_from_slice(&ws.q);
         // rhs holds C(q) of every lane
-        ws.correct(0, active);
+        ws.correct(Vector::Q, active);
         for l in 0..k {
             if active[l] {
                 iterations[l] += 1;
@@ -619,7 +633,7 @@ fn position_lanes(
             }
             ws.q_chord.copy_from_slice(&ws.q);
             ws.rhs_saved.copy_from_slice(&ws.rhs);
-            ws.correct(0, chording);
+            ws.correct(Vector::Q, chording);
             ws.eval_c();
             for l in 0..k {
                 if !chording[l] {
@@ -759,10 +773,10 @@ fn rates_lanes(
         return;
     }
     // velocities (eq. 21)
-    ws.jacobian_mul(1);
+    ws.jacobian_mul(Vector::Qd);
     let vb: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
-    ws.correct(1, valid);
-    ws.jacobian_mul(1);
+    ws.correct(Vector::Qd, valid);
+    ws.jacobian_mul(Vector::Qd);
     let mut vel = [None; LANES];
     for l in 0..k {
         if valid[l] {
@@ -771,11 +785,11 @@ fn rates_lanes(
     }
     // accelerations (eq. 22) with Q_d(q, q̇*)
     ws.eval_qd();
-    ws.jacobian_mul(2);
+    ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
     let ab: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
-    ws.correct(2, valid);
-    ws.jacobian_mul(2);
+    ws.correct(Vector::Qdd, valid);
+    ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
     for l in 0..k {
         if let Some(v) = vel[l] {
