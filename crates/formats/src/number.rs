@@ -19,27 +19,12 @@ pub fn push_number(s: &mut String, v: f64) {
         return;
     }
     if v.fract() == 0.0 && v.abs() < 1e15 {
-        s.push_str(&itoa_buf(v as i64));
+        use std::fmt::Write as _;
+        let _ = write!(s, "{}", v as i64);
         return;
     }
     let mut b = ryu::Buffer::new();
     s.push_str(b.format_finite(v));
-}
-
-fn itoa_buf(mut x: i64) -> String {
-    // integral values are rare in the tables (frame numbers, rates): a small String is fine
-    let neg = x < 0;
-    let mut digits = Vec::with_capacity(20);
-    while x != 0 {
-        digits.push(b'0' + (x % 10).unsigned_abs() as u8);
-        x /= 10;
-    }
-    let mut out = String::with_capacity(digits.len() + 1);
-    if neg {
-        out.push('-');
-    }
-    out.extend(digits.iter().rev().map(|&d| d as char));
-    out
 }
 
 /// [`push_number`] into a new String.
