@@ -246,7 +246,7 @@ pub fn to_string(table: &Table, name: &str) -> Result<String, FormatError> {
             if c > 0 {
                 s.push('\t');
             }
-            s.push_str(&crate::trc::fmt_num(col[r]));
+            crate::number::push_number_or_nan(&mut s, col[r]);
         }
         s.push('\n');
     }

@@ -27,6 +27,16 @@ pub fn push_number(s: &mut String, v: f64) {
     s.push_str(b.format_finite(v));
 }
 
+/// [`push_number`], but NaN written as `NaN` (the missing value of the MOT and CSV tables).
+#[inline]
+pub fn push_number_or_nan(s: &mut String, v: f64) {
+    if v.is_nan() {
+        s.push_str("NaN");
+    } else {
+        push_number(s, v);
+    }
+}
+
 /// [`push_number`] into a new String.
 pub fn format_number(v: f64) -> String {
     let mut s = String::new();

@@ -348,9 +348,7 @@ fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError>
 /// Shortest representation that parses back to the same value (`-0` written as `0`).
 /// NaN is written as `NaN` (the MOT and CSV writers' missing value).
 pub(crate) fn fmt_num(v: f64) -> String {
-    if v.is_nan() {
-        "NaN".to_string()
-    } else {
-        crate::number::format_number(v)
-    }
+    let mut s = String::new();
+    crate::number::push_number_or_nan(&mut s, v);
+    s
 }
