@@ -364,10 +364,9 @@ fn smooth_all(
     let mut info = Vec::with_capacity(n);
     match smoother {
         Smoother::Spline(s) => {
-            let res: Vec<Option<filter::Smoothed>> = channels
-                .par_iter()
-                .map(|c| filter::smooth_spline(c, dt, s))
-                .collect();
+            // the likelihood searches of 4 channels at a time in SIMD lanes, in parallel
+            let refs: Vec<&[f64]> = channels.iter().map(|c| c.as_slice()).collect();
+            let res = filter::smooth_splines(&refs, dt, s);
             for (k, r) in res.into_iter().enumerate() {
                 let Some(r) = r else {
                     return Err(PipelineError::TooShort {

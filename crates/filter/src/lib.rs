@@ -103,6 +103,7 @@ pub mod gaps;
 pub mod residual;
 pub mod settings;
 pub mod smooth;
+pub mod smooth_lanes;
 
 pub use butter::{butter_lowpass, winter_corrected_cutoff, Butterworth, Sos};
 pub use diff::{derivative, Method};
@@ -114,3 +115,4 @@ pub use gaps::{filter_channel_with_gaps, GapFiltered, GapPolicy, GapReport, Spli
 pub use residual::{residual_analysis, ResidualAnalysis, ResidualOptions};
 pub use settings::{filter_channels_parallel, ChannelOutput, Cutoff, FilterSettings};
 pub use smooth::{smooth_spline, Smoothed, SplineSettings};
+pub use smooth_lanes::smooth_splines;

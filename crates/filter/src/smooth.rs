@@ -96,9 +96,9 @@ pub struct Smoothed {
     pub noise_sd: f64,
 }
 
-type M<const D: usize> = [[f64; D]; D];
+pub(crate) type M<const D: usize> = [[f64; D]; D];
 
-fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
+pub(crate) fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
     let mut c = [[0.0; D]; D];
     for i in 0..D {
         for j in 0..D {
@@ -117,7 +117,7 @@ fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
 /// 250 multiply-adds for m = 5 — the covariance recursion is most of the filter's cost
 /// until the steady state.
 #[inline(always)]
-fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
+pub(crate) fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
     let mut a = [[0.0; D]; D];
     for i in 0..D {
         for j in 0..D {
@@ -142,7 +142,7 @@ fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
     b
 }
 
-fn transpose<const D: usize>(a: &M<D>) -> M<D> {
+pub(crate) fn transpose<const D: usize>(a: &M<D>) -> M<D> {
     let mut t = [[0.0; D]; D];
     for i in 0..D {
         for j in 0..D {
@@ -153,7 +153,7 @@ fn transpose<const D: usize>(a: &M<D>) -> M<D> {
 }
 
 /// Inverse by Gauss–Jordan with partial pivoting; `None` if singular.
-fn inverse<const D: usize>(a: &M<D>) -> Option<M<D>> {
+pub(crate) fn inverse<const D: usize>(a: &M<D>) -> Option<M<D>> {
     let mut m = *a;
     let mut inv = [[0.0; D]; D];
     for (i, row) in inv.iter_mut().enumerate() {
@@ -193,7 +193,7 @@ fn factorial(k: usize) -> f64 {
 /// The m-fold integrated white-noise model in scaled state units x̃_i = hⁱ f⁽ⁱ⁾ (all
 /// components of the same magnitude, so the diffuse prior loses no precision):
 /// F̃_ij = 1/(j − i)! (j ≥ i), Q̃_ij = q h^{2m−1} / ((2m − 1 − i − j)(m − 1 − i)!(m − 1 − j)!).
-fn model<const D: usize>(h: f64, lambda: f64) -> (M<D>, M<D>) {
+pub(crate) fn model<const D: usize>(h: f64, lambda: f64) -> (M<D>, M<D>) {
     let mut f = [[0.0; D]; D];
     let mut q = [[0.0; D]; D];
     let s = lambda * h.powi(2 * D as i32 - 1);
@@ -215,7 +215,7 @@ fn model<const D: usize>(h: f64, lambda: f64) -> (M<D>, M<D>) {
 /// precision), and the first updates lose no significant digits (a κ of 10⁸ or more does:
 /// the classic diffuse-Kalman cancellation, measured as a rate error of 0.17 at the first
 /// sample of a quadratic).
-fn prior<const D: usize>() -> ([f64; D], M<D>) {
+pub(crate) fn prior<const D: usize>() -> ([f64; D], M<D>) {
     let k = 1e4;
     let mut p = [[0.0; D]; D];
     for (i, row) in p.iter_mut().enumerate() {
@@ -248,10 +248,29 @@ impl<const D: usize> Store<D> {
 }
 
 /// Steps between two tests of the pruning bound of a likelihood pass.
-const PRUNE_CHECK: usize = 64;
+pub(crate) const PRUNE_CHECK: usize = 64;
 
 /// Steps between two tests for the steady state of the Riccati recursion.
-const STEADY_CHECK: usize = 8;
+pub(crate) const STEADY_CHECK: usize = 8;
+
+/// Adds ln `s` (s ≥ 1, an innovation variance) to the running sum of logarithms held as
+/// `sum + ln prod`: one multiplication per step instead of a logarithm, which is most of a
+/// lane's work in the filter's transient ([`crate::smooth_lanes`]). The product is folded
+/// into the sum before it could overflow (relative rounding ≤ 64 ulps per fold).
+#[inline(always)]
+pub(crate) fn log_product_push(prod: &mut f64, sum: &mut f64, s: f64) {
+    if *prod >= 1e150 || s >= 1e150 {
+        log_product_flush(prod, sum);
+    }
+    *prod *= s;
+}
+
+/// Folds the product of [`log_product_push`] into the sum.
+#[inline(always)]
+pub(crate) fn log_product_flush(prod: &mut f64, sum: &mut f64) {
+    *sum += prod.ln();
+    *prod = 1.0;
+}
 
 /// Kalman filter pass with r = 1; returns −2 log L (σ² concentrated out, the first D —
 /// diffuse — innovations left out) and σ̂², storing the moments when `store` is given.
@@ -273,6 +292,8 @@ fn kalman<const D: usize>(
     let (mut x, mut p) = prior::<D>();
     let mut sum_e2 = 0.0;
     let mut sum_logs = 0.0;
+    // Σ ln S accumulated as ln Π S: a product per step, a logarithm per PRUNE_CHECK steps
+    let mut prod_s = 1.0f64;
     let mut used = 0usize;
     let mut seen = 0usize;
     // Once the Riccati recursion has converged (uniform sampling, no missing sample), the
@@ -370,7 +391,7 @@ fn kalman<const D: usize>(
                     steady_steps += 1;
                 } else {
                     sum_e2 += e * e / sv;
-                    sum_logs += sv.ln();
+                    log_product_push(&mut prod_s, &mut sum_logs, sv);
                 }
                 used += 1;
             }
@@ -398,6 +419,9 @@ fn kalman<const D: usize>(
                 }
             }
         }
+        if k % PRUNE_CHECK == PRUNE_CHECK - 1 {
+            log_product_flush(&mut prod_s, &mut sum_logs);
+        }
         if prune.is_finite() && k % PRUNE_CHECK == PRUNE_CHECK - 1 && n_final >= 2.0 {
             let (e2, logs) = match &steady {
                 Some((_, _, sv, _)) => (
@@ -412,6 +436,7 @@ fn kalman<const D: usize>(
             }
         }
     }
+    log_product_flush(&mut prod_s, &mut sum_logs);
     flush(
         &steady,
         &mut steady_e2,
@@ -461,14 +486,17 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
 }
 
 /// Tolerance of the likelihood search in log₁₀ λ (a factor 10^0.005 ≈ 1.2 % in λ).
-const SEARCH_TOL: f64 = 0.005;
+pub(crate) const SEARCH_TOL: f64 = 0.005;
+
+/// Cells of the coarse grid of [`search`] (GRID_STEPS + 1 points).
+pub(crate) const GRID_STEPS: usize = 8;
 
 /// Minimises `objective` over [lo, hi]: a coarse grid of 9 points, then Brent's method
 /// (parabolic interpolation, golden-section steps where a parabola is not trusted) in the
 /// two grid cells around the best point, to [`SEARCH_TOL`]. An objective value that is not
 /// finite (a failed filter pass) only ever triggers golden-section steps.
 fn search(objective: &dyn Fn(f64, f64) -> f64, lo: f64, hi: f64) -> f64 {
-    let steps = 8;
+    let steps = GRID_STEPS;
     let mut best = (hi, f64::INFINITY);
     // From the largest λ down, each pass pruned by the best value so far (`kalman`): the
     // smallest λ, whose filter transient lasts longest, rarely run to the end. Only the best
@@ -488,27 +516,72 @@ fn search(objective: &dyn Fn(f64, f64) -> f64, lo: f64, hi: f64) -> f64 {
 
 /// Brent's minimisation (R. P. Brent, *Algorithms for Minimization without Derivatives*,
 /// 1973, ch. 5) on [a, b] starting from the known point `start` = (x, f(x)) inside it.
-fn brent(
-    objective: &dyn Fn(f64) -> f64,
-    mut a: f64,
-    mut b: f64,
-    start: (f64, f64),
+fn brent(objective: &dyn Fn(f64) -> f64, a: f64, b: f64, start: (f64, f64), tol: f64) -> f64 {
+    let mut m = Brent::new(a, b, start, tol);
+    while let Some(u) = m.next_point() {
+        m.tell(objective(u));
+    }
+    m.x
+}
+
+/// Brent's method as a resumable state machine: [`Brent::next_point`] gives the point to
+/// evaluate next (`None` once converged, the minimiser then in `x`), [`Brent::tell`] takes
+/// its value. Driving it point by point is what lets several searches run in lockstep
+/// ([`crate::smooth_lanes`]) and still take exactly the steps of [`brent`].
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Brent {
+    a: f64,
+    b: f64,
+    pub(crate) x: f64,
+    fx: f64,
+    w: f64,
+    fw: f64,
+    v: f64,
+    fv: f64,
+    d: f64,
+    e: f64,
     tol: f64,
-) -> f64 {
-    let cgold = 0.5 * (3.0 - 5f64.sqrt());
-    let (mut x, mut fx) = start;
-    let (mut w, mut fw) = (x, fx);
-    let (mut v, mut fv) = (x, fx);
-    let (mut d, mut e) = (0.0f64, 0.0f64);
-    for _ in 0..100 {
+    iterations: usize,
+    u: f64,
+}
+
+impl Brent {
+    pub(crate) fn new(a: f64, b: f64, start: (f64, f64), tol: f64) -> Brent {
+        let (x, fx) = start;
+        Brent {
+            a,
+            b,
+            x,
+            fx,
+            w: x,
+            fw: fx,
+            v: x,
+            fv: fx,
+            d: 0.0,
+            e: 0.0,
+            tol,
+            iterations: 0,
+            u: x,
+        }
+    }
+
+    /// The next point to evaluate, or `None` when the search has converged (at most 100
+    /// evaluations).
+    pub(crate) fn next_point(&mut self) -> Option<f64> {
+        if self.iterations >= 100 {
+            return None;
+        }
+        let cgold = 0.5 * (3.0 - 5f64.sqrt());
+        let (a, b, x) = (self.a, self.b, self.x);
         let xm = 0.5 * (a + b);
-        let tol1 = tol + 1e-12 * x.abs();
+        let tol1 = self.tol + 1e-12 * x.abs();
         let tol2 = 2.0 * tol1;
         if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
-            break;
+            return None;
         }
+        let (fx, w, fw, v, fv) = (self.fx, self.w, self.fw, self.v, self.fv);
         let mut golden = true;
-        if e.abs() > tol1 && fx.is_finite() && fw.is_finite() && fv.is_finite() {
+        if self.e.abs() > tol1 && fx.is_finite() && fw.is_finite() && fv.is_finite() {
             let r = (x - w) * (fx - fv);
             let mut q = (x - v) * (fx - fw);
             let mut p = (x - v) * q - (x - w) * r;
@@ -518,56 +591,63 @@ fn brent(
             } else {
                 q = -q;
             }
-            let etemp = e;
+            let etemp = self.e;
             if p.abs() < (0.5 * q * etemp).abs() && p > q * (a - x) && p < q * (b - x) {
-                e = d;
-                d = p / q;
-                let u = x + d;
+                self.e = self.d;
+                self.d = p / q;
+                let u = x + self.d;
                 if u - a < tol2 || b - u < tol2 {
-                    d = tol1.copysign(xm - x);
+                    self.d = tol1.copysign(xm - x);
                 }
                 golden = false;
             }
         }
         if golden {
-            e = if x >= xm { a - x } else { b - x };
-            d = cgold * e;
+            self.e = if x >= xm { a - x } else { b - x };
+            self.d = cgold * self.e;
         }
-        let u = if d.abs() >= tol1 {
+        let d = self.d;
+        self.u = if d.abs() >= tol1 {
             x + d
         } else {
             x + tol1.copysign(d)
         };
-        let fu = objective(u);
-        if fu <= fx {
-            if u >= x {
-                a = x;
+        Some(self.u)
+    }
+
+    /// The objective's value at the point [`Brent::next_point`] gave last.
+    pub(crate) fn tell(&mut self, fu: f64) {
+        let u = self.u;
+        self.iterations += 1;
+        if fu <= self.fx {
+            if u >= self.x {
+                self.a = self.x;
             } else {
-                b = x;
+                self.b = self.x;
             }
-            (v, fv) = (w, fw);
-            (w, fw) = (x, fx);
-            (x, fx) = (u, fu);
+            (self.v, self.fv) = (self.w, self.fw);
+            (self.w, self.fw) = (self.x, self.fx);
+            (self.x, self.fx) = (u, fu);
         } else {
-            if u < x {
-                a = u;
+            if u < self.x {
+                self.a = u;
             } else {
-                b = u;
+                self.b = u;
             }
-            if fu <= fw || w == x {
-                (v, fv) = (w, fw);
-                (w, fw) = (u, fu);
-            } else if fu <= fv || v == x || v == w {
-                (v, fv) = (u, fu);
+            if fu <= self.fw || self.w == self.x {
+                (self.v, self.fv) = (self.w, self.fw);
+                (self.w, self.fw) = (u, fu);
+            } else if fu <= self.fv || self.v == self.x || self.v == self.w {
+                (self.v, self.fv) = (u, fu);
             }
         }
     }
-    x
 }
 
-fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {
-    let n = y_raw.len();
-    // Normalise to unit range so the diffuse prior is the same relative to any data.
+/// A signal normalised for the filter: (y − y0) / scale, y0 its first finite sample and
+/// scale its largest deviation from y0, so the diffuse prior is the same relative to any
+/// data. `None` if the signal has no finite sample or no spread.
+pub(crate) fn normalise(y_raw: &[f64]) -> Option<(Vec<f64>, f64, f64)> {
     let y0 = y_raw.iter().copied().find(|v| v.is_finite())?;
     let scale = y_raw
         .iter()
@@ -576,7 +656,78 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
     if !(scale > 0.0) {
         return None;
     }
-    let y: Vec<f64> = y_raw.iter().map(|v| (v - y0) / scale).collect();
+    Some((y_raw.iter().map(|v| (v - y0) / scale).collect(), y0, scale))
+}
+
+/// The smoothing of a normalised signal `y` with log₁₀ λ found (or given): the final
+/// filter pass with its moments stored, the RTS pass, and the result in signal units.
+pub(crate) fn finish<const D: usize>(
+    y: &[f64],
+    y0: f64,
+    scale: f64,
+    dt: f64,
+    log_lambda: f64,
+    settings: &SplineSettings,
+) -> Option<Smoothed> {
+    let used_ll = log_lambda - settings.smoothing_factor.log10();
+    let lambda = 10f64.powf(used_ll);
+    let mut store = Store::<D>::new(y.len());
+    let (_, sigma2) = kalman::<D>(y, dt, lambda, f64::INFINITY, Some(&mut store))?;
+    let xs = rts(&store, dt, lambda)?;
+    Some(smoothed_from(&xs, sigma2, y0, scale, dt, used_ll))
+}
+
+/// The result in signal units from the smoothed scaled states `xs` and σ̂² of the
+/// normalised signal (see [`normalise`]).
+pub(crate) fn smoothed_from<const D: usize>(
+    xs: &[[f64; D]],
+    sigma2: f64,
+    y0: f64,
+    scale: f64,
+    dt: f64,
+    log_lambda: f64,
+) -> Smoothed {
+    Smoothed {
+        value: xs.iter().map(|x| y0 + scale * x[0]).collect(),
+        rate: xs.iter().map(|x| scale * x[1] / dt).collect(),
+        accel: xs.iter().map(|x| scale * x[2] / (dt * dt)).collect(),
+        log_lambda,
+        noise_sd: scale * sigma2.sqrt(),
+    }
+}
+
+/// What [`trivial`] found for a signal.
+pub(crate) enum Trivial {
+    /// Nothing to smooth: this is the result.
+    Done(Option<Smoothed>),
+    /// The signal needs the likelihood search.
+    Smooth,
+}
+
+/// The cases [`smooth_spline`] settles without a filter pass: `Done(None)` for a signal with
+/// fewer than 5 finite samples or a step that is not positive, the constant result for one
+/// whose finite samples are all equal.
+pub(crate) fn trivial(y: &[f64], dt: f64) -> Trivial {
+    let n = y.len();
+    if y.iter().filter(|v| v.is_finite()).count() < 5 || !(dt > 0.0) {
+        return Trivial::Done(None);
+    }
+    // A constant signal needs no smoothing (and has no likelihood optimum).
+    let first = y.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
+    if y.iter().filter(|v| v.is_finite()).all(|v| *v == first) {
+        return Trivial::Done(Some(Smoothed {
+            value: vec![first; n],
+            rate: vec![0.0; n],
+            accel: vec![0.0; n],
+            log_lambda: f64::INFINITY,
+            noise_sd: 0.0,
+        }));
+    }
+    Trivial::Smooth
+}
+
+fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {
+    let (y, y0, scale) = normalise(y_raw)?;
     let y = y.as_slice();
     let log_lambda = match settings.log_lambda {
         Some(v) => v,
@@ -591,38 +742,18 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
             )
         }
     };
-    let used_ll = log_lambda - settings.smoothing_factor.log10();
-    let lambda = 10f64.powf(used_ll);
-    let mut store = Store::<D>::new(n);
-    let (_, sigma2) = kalman::<D>(y, dt, lambda, f64::INFINITY, Some(&mut store))?;
-    let xs = rts(&store, dt, lambda)?;
-    Some(Smoothed {
-        value: xs.iter().map(|x| y0 + scale * x[0]).collect(),
-        rate: xs.iter().map(|x| scale * x[1] / dt).collect(),
-        accel: xs.iter().map(|x| scale * x[2] / (dt * dt)).collect(),
-        log_lambda: used_ll,
-        noise_sd: scale * sigma2.sqrt(),
-    })
+    finish::<D>(y, y0, scale, dt, log_lambda, settings)
 }
 
 /// Smooths one uniformly sampled signal (step `dt`, s) with the smoothing spline of
 /// `settings.order`, returning positions, first and second derivatives. NaN samples are
 /// treated as missing. Returns `None` when fewer than 5 finite samples exist.
+///
+/// Many signals at once: [`smooth_splines`](crate::smooth_splines) gives the same results
+/// bit for bit, faster.
 pub fn smooth_spline(y: &[f64], dt: f64, settings: &SplineSettings) -> Option<Smoothed> {
-    let n = y.len();
-    if y.iter().filter(|v| v.is_finite()).count() < 5 || !(dt > 0.0) {
-        return None;
-    }
-    // A constant signal needs no smoothing (and has no likelihood optimum).
-    let first = y.iter().copied().find(|v| v.is_finite()).unwrap_or(0.0);
-    if y.iter().filter(|v| v.is_finite()).all(|v| *v == first) {
-        return Some(Smoothed {
-            value: vec![first; n],
-            rate: vec![0.0; n],
-            accel: vec![0.0; n],
-            log_lambda: f64::INFINITY,
-            noise_sd: 0.0,
-        });
+    if let Trivial::Done(r) = trivial(y, dt) {
+        return r;
     }
     match settings.order {
         4 => smooth_d::<4>(y, dt, settings),
@@ -634,11 +765,11 @@ pub fn smooth_spline(y: &[f64], dt: f64, settings: &SplineSettings) -> Option<Sm
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Deterministic standard normal numbers (Box–Muller on a 64-bit LCG), for tests.
-    pub(super) fn normals(n: usize, seed: u64) -> Vec<f64> {
+    pub(crate) fn normals(n: usize, seed: u64) -> Vec<f64> {
         let mut s = seed;
         let mut u = || {
             s = s

@@ -1,8 +1,8 @@
 //! Number formatting for the text writers: the shortest decimal that reads back to the same
-//! f64 (ryu), without an allocation per value.
+//! f64 (the Żmij algorithm, crate `zmij`), without an allocation per value.
 
 /// Appends `v` to `s`: the shortest representation that parses back to the same value
-/// (`-0` as `0`, integral values below 10¹⁵ without a fractional part, otherwise ryu's
+/// (`-0` as `0`, integral values below 10¹⁵ without a fractional part, otherwise the
 /// shortest form, e.g. `0.0125`, `1.5e-7`); NaN as nothing (an empty field), ±∞ as
 /// `inf` / `-inf`.
 #[inline]
@@ -23,7 +23,7 @@ pub fn push_number(s: &mut String, v: f64) {
         let _ = write!(s, "{}", v as i64);
         return;
     }
-    let mut b = ryu::Buffer::new();
+    let mut b = zmij::Buffer::new();
     s.push_str(b.format_finite(v));
 }
 

@@ -1,0 +1,1224 @@
+//! The smoothing spline of many signals at once: the maximum-likelihood searches of up to
+//! [`LANES`] signals of the same length run in lockstep, their Kalman filter passes
+//! ([`crate::smooth`]) one lane per signal, so the covariance recursion — most of a pass's
+//! arithmetic until the steady state — runs on SIMD vectors across signals.
+//!
+//! Every lane performs exactly the operations of the one-signal filter, in the same order
+//! (element-wise across lanes, no fused multiply-add), and its search takes the same grid
+//! points and Brent steps ([`Brent`] driven point by point): [`smooth_splines`] returns
+//! what [`smooth_spline`](crate::smooth_spline) returns for each signal, bit for bit. Lanes
+//! whose pass was pruned or whose search has converged are masked out; the covariance work
+//! of a step is skipped once every remaining lane is in the steady state.
+
+use crate::smooth::{
+    finish, inverse, log_product_flush, log_product_push, mat_mul, model, normalise, prior,
+    propagate, smoothed_from, transpose, trivial, Brent, Smoothed, SplineSettings, Trivial,
+    GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+};
+use rayon::prelude::*;
+
+/// Signals per lane group.
+pub const LANES: usize = 8;
+
+/// A D × D matrix per lane: `v[i][j][l]`.
+type ML<const D: usize> = [[[f64; LANES]; D]; D];
+
+/// P⁺ = F P Fᵀ + Q per lane, the operations of [`crate::smooth::propagate`] in its order.
+#[inline(always)]
+fn propagate_lanes<const D: usize>(f: &M<D>, p: &ML<D>, q: &ML<D>) -> ML<D> {
+    let mut a = [[[0.0; LANES]; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            let mut s = [0.0; LANES];
+            for k in i..D {
+                for l in 0..LANES {
+                    s[l] += f[i][k] * p[k][j][l];
+                }
+            }
+            a[i][j] = s;
+        }
+    }
+    let mut b = [[[0.0; LANES]; D]; D];
+    for i in 0..D {
+        for j in i..D {
+            let mut s = q[i][j];
+            for k in j..D {
+                for l in 0..LANES {
+                    s[l] += a[i][k][l] * f[j][k];
+                }
+            }
+            b[i][j] = s;
+            b[j][i] = s;
+        }
+    }
+    b
+}
+
+fn lane_matrix<const D: usize>(m: &ML<D>, l: usize) -> M<D> {
+    let mut out = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            out[i][j] = m[i][j][l];
+        }
+    }
+    out
+}
+
+/// Whether the AVX2 build of the lane filter can run here (checked once, cached by std).
+/// Both builds give bit-identical results: every operation is element-wise across lanes
+/// and no multiply-add is fused, so only the vector width differs.
+#[cfg(target_arch = "x86_64")]
+fn avx2_available() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
+}
+
+/// [`kalman_lanes_generic`] in its AVX2 build where the CPU has it (chosen at run time),
+/// otherwise in the baseline build (SSE2 on x86-64).
+fn kalman_lanes<const D: usize>(
+    y: &[[f64; LANES]],
+    n_final: [f64; LANES],
+    live: [bool; LANES],
+    h: f64,
+    lambda: [f64; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_available() {
+        #[allow(unsafe_code)]
+        // SAFETY: `kalman_lanes_avx2` only requires the CPU feature AVX2, which
+        // `avx2_available` has just detected at run time. Its body is safe Rust.
+        unsafe {
+            return kalman_lanes_avx2::<D>(y, n_final, live, h, lambda, prune);
+        }
+    }
+    kalman_lanes_generic::<D>(y, n_final, live, h, lambda, prune)
+}
+
+/// [`kalman_lanes_generic`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kalman_lanes_avx2<const D: usize>(
+    y: &[[f64; LANES]],
+    n_final: [f64; LANES],
+    live: [bool; LANES],
+    h: f64,
+    lambda: [f64; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    kalman_lanes_generic::<D>(y, n_final, live, h, lambda, prune)
+}
+
+/// −2 log L of [`crate::smooth`]'s `kalman` (r = 1, σ² concentrated out, no store) for
+/// every lane with `live[l]`: lane l filters `y[l]` with λ = `lambda[l]`, pruned by
+/// `prune[l]`. Lanes not live, pruned or failed give +∞. All `y[l]` have the same length.
+#[inline(always)]
+fn kalman_lanes_generic<const D: usize>(
+    y: &[[f64; LANES]],
+    n_final: [f64; LANES],
+    mut live: [bool; LANES],
+    h: f64,
+    lambda: [f64; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    let mut out = [f64::INFINITY; LANES];
+    let (f, _) = model::<D>(h, lambda[0]);
+    let mut q: ML<D> = [[[0.0; LANES]; D]; D];
+    for (l, &lam) in lambda.iter().enumerate() {
+        let (_, ql) = model::<D>(h, lam);
+        for i in 0..D {
+            for j in 0..D {
+                q[i][j][l] = ql[i][j];
+            }
+        }
+    }
+    let (x0, p0) = prior::<D>();
+    let mut x = [[0.0; LANES]; D];
+    let mut p: ML<D> = [[[0.0; LANES]; D]; D];
+    for i in 0..D {
+        x[i] = [x0[i]; LANES];
+        for j in 0..D {
+            p[i][j] = [p0[i][j]; LANES];
+        }
+    }
+    let mut sum_e2 = [0.0f64; LANES];
+    let mut sum_logs = [0.0f64; LANES];
+    let mut prod_s = [1.0f64; LANES];
+    let mut used = [0usize; LANES];
+    let mut seen = [0usize; LANES];
+    let mut steady = [false; LANES];
+    let mut st_g = [[0.0f64; LANES]; D];
+    let mut st_s = [0.0f64; LANES];
+    let mut steady_e2 = [0.0f64; LANES];
+    let mut steady_steps = [0usize; LANES];
+    let mut last_pp: [Option<M<D>>; LANES] = [None; LANES];
+    // Σ e²/S and Σ ln S of lane l's steady run, added to its sums (the run then ends)
+    let flush = |l: usize,
+                 steady: &[bool; LANES],
+                 st_s: &[f64; LANES],
+                 e2: &mut [f64; LANES],
+                 k: &mut [usize; LANES],
+                 sum_e2: &mut [f64; LANES],
+                 sum_logs: &mut [f64; LANES]| {
+        if steady[l] {
+            sum_e2[l] += e2[l] / st_s[l];
+            sum_logs[l] += k[l] as f64 * st_s[l].ln();
+        }
+        e2[l] = 0.0;
+        k[l] = 0;
+    };
+    // The prune test after step k (every PRUNE_CHECK steps, with the Σ ln S fold first):
+    // a lane whose lower bound exceeds its `prune` drops out; none left ends the pass.
+    macro_rules! prune_test {
+        ($k:expr) => {
+            if $k % PRUNE_CHECK == PRUNE_CHECK - 1 {
+                for l in 0..LANES {
+                    log_product_flush(&mut prod_s[l], &mut sum_logs[l]);
+                }
+                for l in 0..LANES {
+                    if !(live[l] && prune[l].is_finite() && n_final[l] >= 2.0) {
+                        continue;
+                    }
+                    let (e2, logs) = if steady[l] {
+                        (
+                            sum_e2[l] + steady_e2[l] / st_s[l],
+                            sum_logs[l] + steady_steps[l] as f64 * st_s[l].ln(),
+                        )
+                    } else {
+                        (sum_e2[l], sum_logs[l])
+                    };
+                    let bound = n_final[l] * (e2 / n_final[l]).max(1e-300).ln() + logs;
+                    if bound > prune[l] + 1e-9 * prune[l].abs() {
+                        live[l] = false; // out[l] stays +∞
+                    }
+                }
+                if !live.contains(&true) {
+                    return out;
+                }
+            }
+        };
+    }
+    let n = y.len();
+    let mut k = 0;
+    while k < n {
+        let cov = (0..LANES).any(|l| live[l] && !steady[l]);
+        if !cov && k > 0 {
+            // Every live lane in the steady state: a tight run of constant-gain steps up to
+            // the next prune test or missing sample, the state kept in registers. Lanes not
+            // live are updated too (their values are never read).
+            let end = (((k / PRUNE_CHECK) + 1) * PRUNE_CHECK).min(n);
+            let mut xv = x;
+            let mut acc = steady_e2;
+            let mut kk = k;
+            while kk < end {
+                let yk = &y[kk];
+                if !(0..LANES).all(|l| !live[l] || yk[l].is_finite()) {
+                    break;
+                }
+                let mut xp = [[0.0; LANES]; D];
+                for i in 0..D {
+                    for j in i..D {
+                        for l in 0..LANES {
+                            xp[i][l] += f[i][j] * xv[j][l];
+                        }
+                    }
+                }
+                let mut e = [0.0; LANES];
+                for l in 0..LANES {
+                    e[l] = yk[l] - xp[0][l];
+                }
+                for i in 0..D {
+                    for l in 0..LANES {
+                        xv[i][l] = xp[i][l] + st_g[i][l] * e[l];
+                    }
+                }
+                for l in 0..LANES {
+                    acc[l] += e[l] * e[l];
+                }
+                kk += 1;
+            }
+            if kk > k {
+                x = xv;
+                steady_e2 = acc;
+                for l in 0..LANES {
+                    if live[l] {
+                        seen[l] += kk - k;
+                        steady_steps[l] += kk - k;
+                        used[l] += kk - k;
+                    }
+                }
+                k = kk;
+                prune_test!(k - 1);
+                continue;
+            }
+            // step k has a missing sample: the general step below
+        }
+        let yk = &y[k];
+        if k > 0 {
+            let mut xp = [[0.0; LANES]; D];
+            for i in 0..D {
+                for j in i..D {
+                    for l in 0..LANES {
+                        xp[i][l] += f[i][j] * x[j][l];
+                    }
+                }
+            }
+            x = xp;
+            if cov {
+                let pn = propagate_lanes(&f, &p, &q);
+                for i in 0..D {
+                    for j in 0..D {
+                        for l in 0..LANES {
+                            if !steady[l] {
+                                p[i][j][l] = pn[i][j][l];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // lanes that take this sample, and their innovations
+        let mut fin = [false; LANES];
+        let mut e = [0.0; LANES];
+        for l in 0..LANES {
+            fin[l] = live[l] & yk[l].is_finite();
+            e[l] = yk[l] - x[0][l];
+        }
+        if !cov {
+            // every live lane in the steady state: constant gain, element-wise across lanes
+            for i in 0..D {
+                for l in 0..LANES {
+                    let u = x[i][l] + st_g[i][l] * e[l];
+                    x[i][l] = if fin[l] { u } else { x[i][l] };
+                }
+            }
+            for l in 0..LANES {
+                let e2 = steady_e2[l] + e[l] * e[l];
+                steady_e2[l] = if fin[l] { e2 } else { steady_e2[l] };
+                seen[l] += fin[l] as usize;
+                steady_steps[l] += fin[l] as usize;
+                used[l] += fin[l] as usize;
+            }
+        } else {
+            // gains and updated covariances of the lanes not in the steady state
+            let mut sv_c = [0.0; LANES];
+            let mut g_c = [[0.0; LANES]; D];
+            for l in 0..LANES {
+                sv_c[l] = p[0][0][l] + 1.0;
+            }
+            for i in 0..D {
+                for l in 0..LANES {
+                    g_c[i][l] = p[i][0][l] / sv_c[l];
+                }
+            }
+            let mut pu: ML<D> = [[[0.0; LANES]; D]; D];
+            for i in 0..D {
+                for j in i..D {
+                    for l in 0..LANES {
+                        let a = p[i][j][l] - g_c[i][l] * p[0][j][l];
+                        pu[i][j][l] = a;
+                        pu[j][i][l] = a;
+                    }
+                }
+            }
+            let mut sv = [0.0; LANES];
+            for l in 0..LANES {
+                sv[l] = if steady[l] { st_s[l] } else { sv_c[l] };
+            }
+            for i in 0..D {
+                for l in 0..LANES {
+                    let g = if steady[l] { st_g[i][l] } else { g_c[i][l] };
+                    let u = x[i][l] + g * e[l];
+                    x[i][l] = if fin[l] { u } else { x[i][l] };
+                }
+            }
+            // the predicted covariances of the lanes whose steady-state test is due
+            let mut pp_now: [Option<M<D>>; LANES] = [None; LANES];
+            let mut take = [false; LANES];
+            for l in 0..LANES {
+                take[l] = fin[l] && !steady[l];
+                if take[l] && seen[l] % STEADY_CHECK == 0 {
+                    pp_now[l] = Some(lane_matrix(&p, l));
+                }
+            }
+            for i in 0..D {
+                for j in 0..D {
+                    for l in 0..LANES {
+                        p[i][j][l] = if take[l] { pu[i][j][l] } else { p[i][j][l] };
+                    }
+                }
+            }
+            for l in 0..LANES {
+                if !fin[l] {
+                    continue;
+                }
+                if let Some(now) = pp_now[l] {
+                    // steady-state test (every STEADY_CHECK steps, as the one-signal filter)
+                    if let Some(prev) = &last_pp[l] {
+                        let scale = now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                        let diff = now
+                            .iter()
+                            .flatten()
+                            .zip(prev.iter().flatten())
+                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                        if seen[l] > 2 * D && diff <= 1e-13 * scale {
+                            steady[l] = true;
+                            for i in 0..D {
+                                st_g[i][l] = g_c[i][l];
+                            }
+                            st_s[l] = sv[l];
+                        }
+                    }
+                    last_pp[l] = Some(now);
+                }
+                seen[l] += 1;
+                if seen[l] > D {
+                    if steady[l] {
+                        steady_e2[l] += e[l] * e[l];
+                        steady_steps[l] += 1;
+                    } else {
+                        sum_e2[l] += e[l] * e[l] / sv[l];
+                        log_product_push(&mut prod_s[l], &mut sum_logs[l], sv[l]);
+                    }
+                    used[l] += 1;
+                }
+            }
+        }
+        // a missing sample ends a lane's steady state
+        for l in 0..LANES {
+            if live[l] != fin[l] {
+                flush(
+                    l,
+                    &steady,
+                    &st_s,
+                    &mut steady_e2,
+                    &mut steady_steps,
+                    &mut sum_e2,
+                    &mut sum_logs,
+                );
+                steady[l] = false;
+                last_pp[l] = None;
+            }
+        }
+        prune_test!(k);
+        k += 1;
+    }
+    for l in 0..LANES {
+        if !live[l] {
+            continue;
+        }
+        log_product_flush(&mut prod_s[l], &mut sum_logs[l]);
+        flush(
+            l,
+            &steady,
+            &st_s,
+            &mut steady_e2,
+            &mut steady_steps,
+            &mut sum_e2,
+            &mut sum_logs,
+        );
+        if used[l] < 2 {
+            continue;
+        }
+        let nu = used[l] as f64;
+        let sigma2 = sum_e2[l] / nu;
+        if sigma2.is_finite() {
+            out[l] = nu * sigma2.max(1e-300).ln() + sum_logs[l];
+        }
+    }
+    out
+}
+
+/// The data-independent half of a filter pass over `n` samples none of which is missing:
+/// the covariance recursion of [`crate::smooth`]'s `kalman` (prior, propagation, update,
+/// steady-state test, Σ ln S), which depends on λ and n only. Computed once, it serves every
+/// signal filtered with that λ — the grid of the likelihood search is the same for all
+/// signals, and signals whose optimum is the smallest λ (no steady state in sight) take the
+/// same Brent steps — and a pass is then the data half only.
+pub(crate) struct GainTable<const D: usize> {
+    /// Gain and innovation variance of every step before the steady state.
+    g: Vec<[f64; D]>,
+    s: Vec<f64>,
+    /// First step of the steady state (`n`: none) and its gain and innovation variance.
+    onset: usize,
+    g_st: [f64; D],
+    s_st: f64,
+    /// Σ ln S of the transient steps used, after the fold of each prune test (index
+    /// k / PRUNE_CHECK) and after the final fold.
+    logs_at: Vec<f64>,
+    logs_end: f64,
+    /// With [`GainTable::with_covariances`]: the predicted and filtered covariances of every
+    /// step up to the steady state's first (included), for the RTS pass.
+    cov: Vec<(M<D>, M<D>)>,
+}
+
+impl<const D: usize> GainTable<D> {
+    pub(crate) fn new(n: usize, h: f64, lambda: f64) -> GainTable<D> {
+        GainTable::build(n, h, lambda, false)
+    }
+
+    /// [`GainTable::new`] keeping the covariances (for a [`SmootherPlan`]).
+    pub(crate) fn with_covariances(n: usize, h: f64, lambda: f64) -> GainTable<D> {
+        GainTable::build(n, h, lambda, true)
+    }
+
+    fn build(n: usize, h: f64, lambda: f64, keep: bool) -> GainTable<D> {
+        let (f, q) = model::<D>(h, lambda);
+        let (_, mut p) = prior::<D>();
+        let mut t = GainTable {
+            g: Vec::new(),
+            s: Vec::new(),
+            onset: n,
+            g_st: [0.0; D],
+            s_st: 0.0,
+            logs_at: Vec::with_capacity(n / PRUNE_CHECK + 1),
+            logs_end: 0.0,
+            cov: Vec::new(),
+        };
+        let (mut sum_logs, mut prod_s) = (0.0f64, 1.0f64);
+        let mut last_pp: Option<M<D>> = None;
+        for k in 0..n {
+            if t.onset == n {
+                if k > 0 {
+                    p = propagate(&f, &p, &q);
+                }
+                let pp_now = p;
+                let sv = p[0][0] + 1.0;
+                let mut g = [0.0; D];
+                for i in 0..D {
+                    g[i] = p[i][0] / sv;
+                }
+                let row0 = p[0];
+                for i in 0..D {
+                    for j in i..D {
+                        let a = p[i][j] - g[i] * row0[j];
+                        p[i][j] = a;
+                        p[j][i] = a;
+                    }
+                }
+                let seen = k; // no missing sample: k samples seen before this one
+                if seen % STEADY_CHECK == 0 {
+                    if let Some(prev) = last_pp {
+                        let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+                        let diff = pp_now
+                            .iter()
+                            .flatten()
+                            .zip(prev.iter().flatten())
+                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                        if seen > 2 * D && diff <= 1e-13 * scale {
+                            t.onset = k;
+                            t.g_st = g;
+                            t.s_st = sv;
+                        }
+                    }
+                    last_pp = Some(pp_now);
+                }
+                if keep {
+                    t.cov.push((pp_now, p));
+                }
+                if t.onset == n {
+                    t.g.push(g);
+                    t.s.push(sv);
+                    if k >= D {
+                        log_product_push(&mut prod_s, &mut sum_logs, sv);
+                    }
+                }
+            }
+            if k % PRUNE_CHECK == PRUNE_CHECK - 1 {
+                log_product_flush(&mut prod_s, &mut sum_logs);
+                t.logs_at.push(sum_logs);
+            }
+        }
+        log_product_flush(&mut prod_s, &mut sum_logs);
+        t.logs_end = sum_logs;
+        t
+    }
+}
+
+/// The data-independent half of the final smoothing pass (forward filter with its moments,
+/// then Rauch–Tung–Striebel) over `n` samples none of which is missing: the filter's
+/// [`GainTable`] and the smoother gains C_k = P_k|k Fᵀ P_k+1|k⁻¹ of [`crate::smooth`]'s
+/// `rts` (one per step before the steady state, then the steady one). Signals smoothed
+/// with the same λ share it (e.g. all those whose optimum is the search's smallest λ).
+pub(crate) struct SmootherPlan<const D: usize> {
+    gains: GainTable<D>,
+    c: Vec<M<D>>,
+    c_st: M<D>,
+}
+
+impl<const D: usize> SmootherPlan<D> {
+    /// `None` where the RTS pass of [`crate::smooth`] fails (a singular predicted covariance).
+    pub(crate) fn new(n: usize, h: f64, lambda: f64) -> Option<SmootherPlan<D>> {
+        let gains = GainTable::<D>::with_covariances(n, h, lambda);
+        let (f, _) = model::<D>(h, lambda);
+        let ft = transpose(&f);
+        let onset = gains.onset;
+        let cov = &gains.cov;
+        let mut c = Vec::with_capacity(onset.min(n.saturating_sub(1)));
+        for k in 0..onset.min(n.saturating_sub(1)) {
+            let inv = inverse(&cov[k + 1].0)?;
+            c.push(mat_mul(&mat_mul(&cov[k].1, &ft), &inv));
+        }
+        let c_st = if onset < n.saturating_sub(1) {
+            let inv = inverse(&cov[onset].0)?;
+            mat_mul(&mat_mul(&cov[onset].1, &ft), &inv)
+        } else {
+            [[0.0; D]; D]
+        };
+        Some(SmootherPlan { gains, c, c_st })
+    }
+
+    /// The smoothed scaled states of the normalised, complete signal `y` and σ̂² — what
+    /// `kalman` with a store and `rts` give, bit for bit.
+    pub(crate) fn apply(&self, y: &[f64], h: f64) -> Option<(Vec<[f64; D]>, f64)> {
+        let n = y.len();
+        let t = &self.gains;
+        let (f, _) = model::<D>(h, 1.0);
+        let (mut x, _) = prior::<D>();
+        let mut xp_all = vec![[0.0; D]; n];
+        let mut xf_all = vec![[0.0; D]; n];
+        let (mut sum_e2, mut steady_e2) = (0.0f64, 0.0f64);
+        for (k, &yk) in y.iter().enumerate() {
+            if k > 0 {
+                let mut xp = [0.0; D];
+                for i in 0..D {
+                    for j in i..D {
+                        xp[i] += f[i][j] * x[j];
+                    }
+                }
+                x = xp;
+            }
+            xp_all[k] = x;
+            let e = yk - x[0];
+            if k < t.onset {
+                let g = &t.g[k];
+                for i in 0..D {
+                    x[i] += g[i] * e;
+                }
+                if k >= D {
+                    sum_e2 += e * e / t.s[k];
+                }
+            } else {
+                for i in 0..D {
+                    x[i] += t.g_st[i] * e;
+                }
+                steady_e2 += e * e;
+            }
+            xf_all[k] = x;
+        }
+        if t.onset < n {
+            sum_e2 += steady_e2 / t.s_st;
+        }
+        let used = n.saturating_sub(D);
+        if used < 2 {
+            return None;
+        }
+        let sigma2 = sum_e2 / used as f64;
+        if !sigma2.is_finite() {
+            return None;
+        }
+        let mut xs = xf_all.clone();
+        for k in (0..n.saturating_sub(1)).rev() {
+            let c = if k < t.onset { &self.c[k] } else { &self.c_st };
+            let mut d = [0.0; D];
+            for i in 0..D {
+                d[i] = xs[k + 1][i] - xp_all[k + 1][i];
+            }
+            for i in 0..D {
+                let mut acc = xf_all[k][i];
+                for j in 0..D {
+                    acc += c[i][j] * d[j];
+                }
+                xs[k][i] = acc;
+            }
+        }
+        Some((xs, sigma2))
+    }
+}
+
+/// [`kalman_tabled_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
+fn kalman_tabled<const D: usize>(
+    y: &[[f64; LANES]],
+    live: [bool; LANES],
+    h: f64,
+    tables: [&GainTable<D>; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_available() {
+        #[allow(unsafe_code)]
+        // SAFETY: `kalman_tabled_avx2` only requires the CPU feature AVX2, which
+        // `avx2_available` has just detected at run time. Its body is safe Rust.
+        unsafe {
+            return kalman_tabled_avx2::<D>(y, live, h, tables, prune);
+        }
+    }
+    kalman_tabled_generic::<D>(y, live, h, tables, prune)
+}
+
+/// [`kalman_tabled_generic`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn kalman_tabled_avx2<const D: usize>(
+    y: &[[f64; LANES]],
+    live: [bool; LANES],
+    h: f64,
+    tables: [&GainTable<D>; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    kalman_tabled_generic::<D>(y, live, h, tables, prune)
+}
+
+/// [`kalman_lanes_generic`] for lanes without a missing sample, the covariance half read
+/// from each lane's [`GainTable`] (built for that lane's λ and `y.len()` samples): the
+/// same −2 log L, bit for bit, from the data half alone.
+#[inline(always)]
+fn kalman_tabled_generic<const D: usize>(
+    y: &[[f64; LANES]],
+    mut live: [bool; LANES],
+    h: f64,
+    tables: [&GainTable<D>; LANES],
+    prune: [f64; LANES],
+) -> [f64; LANES] {
+    let n = y.len();
+    let mut out = [f64::INFINITY; LANES];
+    let (f, _) = model::<D>(h, 1.0);
+    let n_final = n.saturating_sub(D) as f64;
+    let onset: [usize; LANES] = std::array::from_fn(|l| tables[l].onset);
+    let mut g_st = [[0.0; LANES]; D];
+    let mut s_st = [0.0; LANES];
+    for l in 0..LANES {
+        for i in 0..D {
+            g_st[i][l] = tables[l].g_st[i];
+        }
+        s_st[l] = tables[l].s_st;
+    }
+    let (x0, _) = prior::<D>();
+    let mut x = [[0.0; LANES]; D];
+    for i in 0..D {
+        x[i] = [x0[i]; LANES];
+    }
+    let mut sum_e2 = [0.0f64; LANES];
+    let mut steady_e2 = [0.0f64; LANES];
+    macro_rules! prune_test {
+        ($k:expr) => {
+            let k = $k;
+            if k % PRUNE_CHECK == PRUNE_CHECK - 1 {
+                for l in 0..LANES {
+                    if !(live[l] && prune[l].is_finite() && n_final >= 2.0) {
+                        continue;
+                    }
+                    let logs = tables[l].logs_at[k / PRUNE_CHECK];
+                    let (e2, logs) = if k >= onset[l] {
+                        (
+                            sum_e2[l] + steady_e2[l] / s_st[l],
+                            logs + (k + 1 - onset[l]) as f64 * s_st[l].ln(),
+                        )
+                    } else {
+                        (sum_e2[l], logs)
+                    };
+                    let bound = n_final * (e2 / n_final).max(1e-300).ln() + logs;
+                    if bound > prune[l] + 1e-9 * prune[l].abs() {
+                        live[l] = false; // out[l] stays +∞
+                    }
+                }
+                if !live.contains(&true) {
+                    return out;
+                }
+            }
+        };
+    }
+    let mut k = 0;
+    while k < n {
+        let steady = (0..LANES).all(|l| !live[l] || k >= onset[l]);
+        if steady && k > 0 {
+            // every live lane in the steady state: constant gains up to the next prune test
+            let end = (((k / PRUNE_CHECK) + 1) * PRUNE_CHECK).min(n);
+            let mut xv = x;
+            let mut acc = steady_e2;
+            for yk in &y[k..end] {
+                let mut xp = [[0.0; LANES]; D];
+                for i in 0..D {
+                    for j in i..D {
+                        for l in 0..LANES {
+                            xp[i][l] += f[i][j] * xv[j][l];
+                        }
+                    }
+                }
+                let mut e = [0.0; LANES];
+                for l in 0..LANES {
+                    e[l] = yk[l] - xp[0][l];
+                }
+                for i in 0..D {
+                    for l in 0..LANES {
+                        xv[i][l] = xp[i][l] + g_st[i][l] * e[l];
+                    }
+                }
+                for l in 0..LANES {
+                    acc[l] += e[l] * e[l];
+                }
+            }
+            x = xv;
+            steady_e2 = acc;
+            k = end;
+            prune_test!(k - 1);
+            continue;
+        }
+        if k > 0 {
+            let mut xp = [[0.0; LANES]; D];
+            for i in 0..D {
+                for j in i..D {
+                    for l in 0..LANES {
+                        xp[i][l] += f[i][j] * x[j][l];
+                    }
+                }
+            }
+            x = xp;
+        }
+        let yk = &y[k];
+        for l in 0..LANES {
+            let e = yk[l] - x[0][l];
+            let t = tables[l];
+            let (g, in_transient) = if k < onset[l] {
+                (&t.g[k], true)
+            } else {
+                (&t.g_st, false)
+            };
+            for i in 0..D {
+                x[i][l] += g[i] * e;
+            }
+            if k >= D && live[l] {
+                if in_transient {
+                    sum_e2[l] += e * e / t.s[k];
+                } else {
+                    steady_e2[l] += e * e;
+                }
+            }
+        }
+        prune_test!(k);
+        k += 1;
+    }
+    for l in 0..LANES {
+        if !live[l] {
+            continue;
+        }
+        let t = tables[l];
+        let mut sum_logs = t.logs_end;
+        if onset[l] < n {
+            sum_e2[l] += steady_e2[l] / s_st[l];
+            sum_logs += (n - onset[l]) as f64 * s_st[l].ln();
+        }
+        let used = n.saturating_sub(D);
+        if used < 2 {
+            continue;
+        }
+        let nu = used as f64;
+        let sigma2 = sum_e2[l] / nu;
+        if sigma2.is_finite() {
+            out[l] = nu * sigma2.max(1e-300).ln() + sum_logs;
+        }
+    }
+    out
+}
+
+/// Lane inputs of a group of at most [`LANES`] equally long signals: the samples
+/// interleaved (`y[k][l]`, sample k of lane l; unused lanes hold NaN, i.e. no data), the
+/// number of innovations each pass uses, and which lanes hold a signal.
+#[allow(clippy::type_complexity)]
+fn lanes_of<const D: usize>(ys: &[&[f64]]) -> (Vec<[f64; LANES]>, [f64; LANES], [bool; LANES]) {
+    assert!(
+        (1..=LANES).contains(&ys.len()),
+        "1 to {LANES} signals a group"
+    );
+    let n = ys[0].len();
+    let mut y = vec![[f64::NAN; LANES]; n];
+    let mut n_final = [0.0; LANES];
+    let mut active = [false; LANES];
+    for (l, s) in ys.iter().enumerate() {
+        for (yk, v) in y.iter_mut().zip(s.iter()) {
+            yk[l] = *v;
+        }
+        n_final[l] = s.iter().filter(|v| v.is_finite()).count().saturating_sub(D) as f64;
+        active[l] = true;
+    }
+    (y, n_final, active)
+}
+
+/// The grid stage of [`crate::smooth`]'s `search` for up to [`LANES`] signals at once: the
+/// best grid point (log₁₀ λ, −2 log L) of each, every pass pruned lane by lane by that
+/// lane's best value so far.
+fn grid_lanes<const D: usize>(
+    ys: &[&[f64]],
+    h: f64,
+    lo: f64,
+    hi: f64,
+    tables: Option<&[GainTable<D>]>,
+) -> Vec<(f64, f64)> {
+    let (y, n_final, active) = lanes_of::<D>(ys);
+    let steps = GRID_STEPS;
+    let mut best = [(hi, f64::INFINITY); LANES];
+    for i in (0..=steps).rev() {
+        let ll = lo + (hi - lo) * i as f64 / steps as f64;
+        let prune = std::array::from_fn(|l| best[l].1);
+        let v = match tables {
+            Some(t) => kalman_tabled::<D>(&y, active, h, [&t[i]; LANES], prune),
+            None => kalman_lanes::<D>(&y, n_final, active, h, [10f64.powf(ll); LANES], prune),
+        };
+        for l in 0..ys.len() {
+            if v[l] < best[l].1 {
+                best[l] = (ll, v[l]);
+            }
+        }
+    }
+    best[..ys.len()].to_vec()
+}
+
+/// The [`GainTable`]s of the grid points of the search (index i: log₁₀ λ = lo + (hi − lo)
+/// i / GRID_STEPS) for signals of `n` samples without a missing one.
+fn grid_tables<const D: usize>(n: usize, h: f64, lo: f64, hi: f64) -> Vec<GainTable<D>> {
+    (0..=GRID_STEPS)
+        .into_par_iter()
+        .map(|i| {
+            let ll = lo + (hi - lo) * i as f64 / GRID_STEPS as f64;
+            GainTable::new(n, h, 10f64.powf(ll))
+        })
+        .collect()
+}
+
+/// The Brent stage of [`crate::smooth`]'s `search` for up to [`LANES`] signals at once, each
+/// from its best grid point `best[l]`: every lane takes its own Brent steps, the passes of
+/// one step of all lanes run together, and a lane that has converged is masked out.
+fn brent_lanes<const D: usize>(
+    ys: &[&[f64]],
+    best: &[(f64, f64)],
+    h: f64,
+    lo: f64,
+    hi: f64,
+    complete: bool,
+) -> Vec<f64> {
+    let (y, n_final, _) = lanes_of::<D>(ys);
+    let w = (hi - lo) / GRID_STEPS as f64;
+    let mut searches: Vec<Brent> = best
+        .iter()
+        .map(|&b| Brent::new((b.0 - w).max(lo), (b.0 + w).min(hi), b, SEARCH_TOL))
+        .collect();
+    loop {
+        let mut live = [false; LANES];
+        let mut lambda = [1.0; LANES];
+        for (l, s) in searches.iter_mut().enumerate() {
+            if let Some(u) = s.next_point() {
+                live[l] = true;
+                lambda[l] = 10f64.powf(u);
+            }
+        }
+        let Some(first) = (0..LANES).find(|&l| live[l]) else {
+            break;
+        };
+        // lanes without a point filter with a live lane's λ (their results are not used)
+        for l in 0..LANES {
+            if !live[l] {
+                lambda[l] = lambda[first];
+            }
+        }
+        let v = if complete {
+            // no missing sample: one gain table per distinct λ of this step
+            let mut tables: Vec<(f64, GainTable<D>)> = Vec::with_capacity(LANES);
+            for &lam in &lambda {
+                if !tables.iter().any(|t| t.0 == lam) {
+                    tables.push((lam, GainTable::new(y.len(), h, lam)));
+                }
+            }
+            let pick = |l: usize| {
+                let t = tables.iter().find(|t| t.0 == lambda[l]);
+                &t.expect("a table for every λ of the step").1
+            };
+            let refs: [&GainTable<D>; LANES] = std::array::from_fn(pick);
+            kalman_tabled::<D>(&y, live, h, refs, [f64::INFINITY; LANES])
+        } else {
+            kalman_lanes::<D>(&y, n_final, live, h, lambda, [f64::INFINITY; LANES])
+        };
+        for (l, s) in searches.iter_mut().enumerate() {
+            if live[l] {
+                s.tell(v[l]);
+            }
+        }
+    }
+    searches.iter().map(|s| s.x).collect()
+}
+
+/// A normalised signal waiting for its search: (index in the caller's list, y, y0, scale).
+type Pending = (usize, Vec<f64>, f64, f64);
+
+/// Groups of at most [`LANES`] consecutive entries of `items` of the same `class`.
+fn groups_by<T, C: PartialEq>(items: &[T], class: impl Fn(T) -> C) -> Vec<&[T]>
+where
+    T: Copy,
+{
+    let mut groups = Vec::new();
+    let mut rest = items;
+    while let Some(&first) = rest.first() {
+        let c = class(first);
+        let same = rest
+            .iter()
+            .take(LANES)
+            .take_while(|&&p| class(p) == c)
+            .count();
+        let (g, r) = rest.split_at(same);
+        groups.push(g);
+        rest = r;
+    }
+    groups
+}
+
+fn smooth_splines_d<const D: usize>(
+    signals: &[&[f64]],
+    dt: f64,
+    settings: &SplineSettings,
+    out: &mut [Option<Smoothed>],
+) {
+    // the signals that need the search, normalised, in order of length
+    let mut pending: Vec<Pending> = Vec::new();
+    for (i, s) in signals.iter().enumerate() {
+        match trivial(s, dt) {
+            Trivial::Done(r) => out[i] = r,
+            Trivial::Smooth => {
+                if let Some((y, y0, scale)) = normalise(s) {
+                    pending.push((i, y, y0, scale));
+                }
+            }
+        }
+    }
+    // complete signals (no missing sample) apart: their passes read shared gain tables
+    let complete: Vec<bool> = pending
+        .iter()
+        .map(|p| p.1.iter().all(|v| v.is_finite()))
+        .collect();
+    let class = |k: usize| (pending[k].1.len(), complete[k]);
+    let [lo, hi] = settings.log_lambda_range;
+    // (pending entry, log₁₀ λ)
+    let chosen: Vec<(usize, f64)> = match settings.log_lambda {
+        Some(v) => (0..pending.len()).map(|k| (k, v)).collect(),
+        None => {
+            let mut idx: Vec<usize> = (0..pending.len()).collect();
+            idx.sort_by_key(|&k| class(k));
+            // the grid tables of every length that has complete signals
+            let mut lengths: Vec<usize> = idx
+                .iter()
+                .filter(|&&k| complete[k])
+                .map(|&k| pending[k].1.len())
+                .collect();
+            lengths.dedup();
+            let tables: Vec<(usize, Vec<GainTable<D>>)> = lengths
+                .par_iter()
+                .map(|&n| (n, grid_tables::<D>(n, dt, lo, hi)))
+                .collect();
+            let tables_of = |k: usize| {
+                let n = pending[k].1.len();
+                complete[k]
+                    .then(|| tables.iter().find(|t| t.0 == n).map(|t| t.1.as_slice()))
+                    .flatten()
+            };
+            // 1. the grid, 4 signals a group
+            let mut best = vec![(0.0, 0.0); pending.len()];
+            let found: Vec<(usize, (f64, f64))> = groups_by(&idx, class)
+                .par_iter()
+                .flat_map_iter(|g| {
+                    let ys: Vec<&[f64]> = g.iter().map(|&k| pending[k].1.as_slice()).collect();
+                    let b = grid_lanes::<D>(&ys, dt, lo, hi, tables_of(g[0]));
+                    g.iter().copied().zip(b).collect::<Vec<_>>()
+                })
+                .collect();
+            for (k, b) in found {
+                best[k] = b;
+            }
+            // 2. Brent, the signals regrouped by their best grid point: signals whose
+            // searches start alike take alike steps, and their passes alike time (a signal
+            // whose optimum is the smallest λ has no steady state to reach), so few lanes
+            // wait for others
+            let mut order = idx;
+            order.sort_by(|&a, &b| {
+                class(a)
+                    .cmp(&class(b))
+                    .then(best[a].0.total_cmp(&best[b].0))
+            });
+            groups_by(&order, class)
+                .par_iter()
+                .flat_map_iter(|g| {
+                    let ys: Vec<&[f64]> = g.iter().map(|&k| pending[k].1.as_slice()).collect();
+                    let bs: Vec<(f64, f64)> = g.iter().map(|&k| best[k]).collect();
+                    let lls = brent_lanes::<D>(&ys, &bs, dt, lo, hi, complete[g[0]]);
+                    g.iter().copied().zip(lls).collect::<Vec<_>>()
+                })
+                .collect()
+        }
+    };
+    // 3. the final passes: complete signals of the same length and λ share one plan
+    let used_ll = |ll: f64| ll - settings.smoothing_factor.log10();
+    let mut finals = chosen;
+    finals.sort_by(|a, b| {
+        class(a.0)
+            .cmp(&class(b.0))
+            .then(used_ll(a.1).total_cmp(&used_ll(b.1)))
+    });
+    let mut runs: Vec<&[(usize, f64)]> = Vec::new();
+    let mut rest = finals.as_slice();
+    while let Some(&(k0, ll0)) = rest.first() {
+        let same = rest
+            .iter()
+            .take_while(|&&(k, ll)| {
+                complete[k0]
+                    && class(k) == class(k0)
+                    && used_ll(ll).to_bits() == used_ll(ll0).to_bits()
+            })
+            .count()
+            .max(1);
+        let (r, tail) = rest.split_at(same);
+        runs.push(r);
+        rest = tail;
+    }
+    let done: Vec<(usize, Option<Smoothed>)> = runs
+        .par_iter()
+        .flat_map_iter(|run| {
+            let (k0, ll0) = run[0];
+            if run.len() == 1 || !complete[k0] {
+                let (i, y, y0, scale) = &pending[k0];
+                return vec![(*i, finish::<D>(y, *y0, *scale, dt, ll0, settings))];
+            }
+            let ll = used_ll(ll0);
+            let plan = SmootherPlan::<D>::new(pending[k0].1.len(), dt, 10f64.powf(ll));
+            run.iter()
+                .map(|&(k, _)| {
+                    let (i, y, y0, scale) = &pending[k];
+                    let r = plan
+                        .as_ref()
+                        .and_then(|p| p.apply(y, dt))
+                        .map(|(xs, sigma2)| smoothed_from(&xs, sigma2, *y0, *scale, dt, ll));
+                    (*i, r)
+                })
+                .collect()
+        })
+        .collect();
+    for (i, r) in done {
+        out[i] = r;
+    }
+}
+
+/// Smooths every signal of `signals` (step `dt`, s) as [`smooth_spline`](crate::smooth_spline)
+/// does, with identical results, the likelihood searches of up to [`LANES`] signals of
+/// the same length run together in SIMD lanes and the groups in parallel (rayon).
+/// `result[i]` is `None` where `smooth_spline` gives `None`.
+pub fn smooth_splines(
+    signals: &[&[f64]],
+    dt: f64,
+    settings: &SplineSettings,
+) -> Vec<Option<Smoothed>> {
+    let mut out = vec![None; signals.len()];
+    match settings.order {
+        4 => smooth_splines_d::<4>(signals, dt, settings, &mut out),
+        5 => smooth_splines_d::<5>(signals, dt, settings, &mut out),
+        6 => smooth_splines_d::<6>(signals, dt, settings, &mut out),
+        7 => smooth_splines_d::<7>(signals, dt, settings, &mut out),
+        _ => smooth_splines_d::<3>(signals, dt, settings, &mut out),
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::smooth::tests::normals;
+    use crate::smooth_spline;
+
+    fn signal(n: usize, seed: u64, freq: f64, noise: f64) -> Vec<f64> {
+        let e = normals(n, seed);
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * 0.01;
+                0.2 * (2.0 * std::f64::consts::PI * freq * t).sin() + 0.05 * t + noise * e[k]
+            })
+            .collect()
+    }
+
+    fn assert_same(a: &Option<Smoothed>, b: &Option<Smoothed>, what: &str) {
+        match (a, b) {
+            (None, None) => {}
+            (Some(a), Some(b)) => {
+                assert_eq!(a.log_lambda.to_bits(), b.log_lambda.to_bits(), "{what}: λ");
+                assert_eq!(a.noise_sd.to_bits(), b.noise_sd.to_bits(), "{what}: σ");
+                for (u, v) in [
+                    (&a.value, &b.value),
+                    (&a.rate, &b.rate),
+                    (&a.accel, &b.accel),
+                ] {
+                    assert_eq!(u.len(), v.len());
+                    for (k, (x, y)) in u.iter().zip(v).enumerate() {
+                        assert_eq!(x.to_bits(), y.to_bits(), "{what}: sample {k}: {x} vs {y}");
+                    }
+                }
+            }
+            _ => panic!("{what}: one result is None, the other not"),
+        }
+    }
+
+    #[test]
+    fn many_signals_give_what_one_at_a_time_gives_bit_for_bit() {
+        // mixed lengths, noise levels, gaps, a constant and a too-short signal, 14 signals
+        // (groups of 4 and partial ones), m = 3 and 5
+        let mut sig: Vec<Vec<f64>> = (0..8)
+            .map(|i| signal(700, 11 + i, 0.5 + 0.3 * i as f64, 1e-3 * (1 + i % 3) as f64))
+            .collect();
+        for v in &mut sig[2][100..108] {
+            *v = f64::NAN;
+        }
+        sig[5][0] = f64::NAN;
+        sig.push(vec![0.7; 700]);
+        sig.push(vec![1.0, f64::NAN, 2.0, 3.0]);
+        sig.push(signal(333, 99, 1.1, 2e-3));
+        sig.push(signal(333, 98, 0.7, 1e-4));
+        // noise about a constant: the optimum is the smallest λ of the range, whose filter
+        // has no steady state (the shared plan of the final pass without a steady part)
+        for seed in [5, 6, 7] {
+            sig.push(normals(3000, seed).iter().map(|e| 0.3 + 1e-3 * e).collect());
+        }
+        let refs: Vec<&[f64]> = sig.iter().map(|v| v.as_slice()).collect();
+        for order in [3, 5] {
+            let st = SplineSettings {
+                order,
+                ..Default::default()
+            };
+            let many = smooth_splines(&refs, 0.01, &st);
+            assert_eq!(many.len(), refs.len());
+            let lo = st.log_lambda_range[0];
+            // (seeds 6 and 7 have it; the likelihood of seed 5 peaks inside the range)
+            let at_lo = (11..14)
+                .filter(|&i| many[i].as_ref().is_some_and(|r| r.log_lambda == lo))
+                .count();
+            assert!(
+                at_lo >= 2,
+                "order {order}: {at_lo} noise signals at the smallest λ"
+            );
+            for (i, s) in refs.iter().enumerate() {
+                let one = smooth_spline(s, 0.01, &st);
+                assert_same(&many[i], &one, &format!("order {order}, signal {i}"));
+            }
+        }
+    }
+
+    #[test]
+    fn a_fixed_lambda_skips_the_search_and_matches_too() {
+        let sig: Vec<Vec<f64>> = (0..5).map(|i| signal(400, 3 + i, 1.0, 1e-3)).collect();
+        let refs: Vec<&[f64]> = sig.iter().map(|v| v.as_slice()).collect();
+        let st = SplineSettings {
+            order: 5,
+            log_lambda: Some(11.0),
+            ..Default::default()
+        };
+        let many = smooth_splines(&refs, 0.01, &st);
+        for (i, s) in refs.iter().enumerate() {
+            assert_same(
+                &many[i],
+                &smooth_spline(s, 0.01, &st),
+                &format!("signal {i}"),
+            );
+        }
+    }
+}
