@@ -574,19 +574,165 @@ pub fn process_trial(
     let (model_used, parameters) = parameters_for(model, &measured, n, settings.parameters);
     lap("parameters", &mut timings);
 
-    // 4. Baseline: smoothing only.
-    let (baseline, baseline_info) =
-        smooth_all(&measured, n, dt, input.rate_hz, &settings.smoother, &names)?;
-    lap("smoothing_measured", &mut timings);
+    // 4–6. The filtered-only baseline (smoothing, then inverse dynamics) and the corrected
+    // chain are independent (except in the paper's order, which projects the baseline):
+    // they run side by side, each stage parallel inside, so the serial parts of one branch
+    // overlap with the other. Each branch times its own stages.
+    let loads_per_frame = ExternalForceSeries::resample(&input.forces, &input.time);
+    let baseline_branch = || -> Result<Branch, PipelineError> {
+        let mut timings = Vec::new();
+        let clock = Instant::now();
+        let (mut baseline, info) =
+            smooth_all(&measured, n, dt, input.rate_hz, &settings.smoother, &names)?;
+        timings.push((
+            "smoothing_measured".to_string(),
+            clock.elapsed().as_secs_f64(),
+        ));
+        let kept = (settings.sequence == Sequence::FilterThenProject).then(|| baseline.clone());
+        for &k in &flagged {
+            for a in [&mut baseline.q, &mut baseline.qd, &mut baseline.qdd] {
+                a[k * n..(k + 1) * n].fill(f64::NAN);
+            }
+        }
+        let clock = Instant::now();
+        let loads = invdyn::inverse_dynamics(
+            &model_used,
+            &settings.invdyn,
+            &baseline.q,
+            &baseline.qd,
+            &baseline.qdd,
+            &loads_per_frame,
+        )?;
+        timings.push((
+            "inverse_dynamics_filtered_only".to_string(),
+            clock.elapsed().as_secs_f64(),
+        ));
+        Ok(Branch {
+            kept,
+            kin: baseline,
+            info,
+            loads,
+            timings,
+        })
+    };
+    let corrected_branch = |start: Option<(&Kinematics, &[ChannelSmoothing])>| {
+        corrected_chain(
+            model,
+            &model_used,
+            settings,
+            &measured,
+            &flagged,
+            &loads_per_frame,
+            (dt, input.rate_hz),
+            &names,
+            start,
+        )
+    };
+    let (base, corr) = if settings.sequence == Sequence::FilterThenProject {
+        let base = baseline_branch()?;
+        let kept = base.kept.as_ref().expect("kept for the paper's order");
+        let corr = corrected_branch(Some((kept, &base.info)))?;
+        (base, corr)
+    } else {
+        let (b, c) = rayon::join(baseline_branch, || corrected_branch(None));
+        (b?, c?)
+    };
+    timings.extend(base.timings);
+    timings.extend(corr.timings);
+    let Corrected {
+        kin: corrected,
+        smoothing,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+    } = corr.result;
+    let baseline = base.kin;
+    let baseline_loads = base.loads;
+    Ok(Outcome {
+        settings: settings.clone(),
+        time: input.time.clone(),
+        measured,
+        corrected,
+        baseline,
+        model: model_used,
+        parameters,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+        baseline_loads,
+        gaps,
+        flagged_frames: flagged,
+        smoothing,
+        timings,
+        estimated_markers,
+    })
+}
 
-    // 5. Corrected.
-    let final_metric = Metric::new(&model_used, &settings.projection.metric)?;
+/// The baseline branch of [`process_trial`]: the smoothed measured coordinates before the
+/// flagged frames are emptied (`kept`, only for the paper's order, which projects them), the
+/// kinematics the dynamics used, the smoothing report, the loads and the stage timings.
+struct Branch {
+    kept: Option<Kinematics>,
+    kin: Kinematics,
+    info: Vec<ChannelSmoothing>,
+    loads: TrialDynamics,
+    timings: Vec<(String, f64)>,
+}
+
+/// What the corrected chain gives.
+struct Corrected {
+    kin: Kinematics,
+    smoothing: Vec<ChannelSmoothing>,
+    ik_reports: Vec<FrameReport>,
+    position_reports: Vec<FrameReport>,
+    rate_reports: Vec<RatesReport>,
+    loads: TrialDynamics,
+}
+
+/// [`Corrected`] with the chain's stage timings.
+struct CorrectedBranch {
+    result: Corrected,
+    timings: Vec<(String, f64)>,
+}
+
+/// The corrected chain of [`process_trial`] for `settings.sequence`: consistent kinematics
+/// (eqs. 20–22) and their inverse dynamics. `start` is the smoothed baseline and its report,
+/// which the paper's order (`filter_then_project`) projects; the other orders start from
+/// the measured coordinates.
+#[allow(clippy::too_many_arguments)]
+fn corrected_chain(
+    model: &Model,
+    model_used: &Model,
+    settings: &ProcessSettings,
+    measured: &[f64],
+    flagged: &[usize],
+    loads_per_frame: &[Vec<invdyn::AppliedLoad>],
+    (dt, rate_hz): (f64, f64),
+    names: &[String],
+    start: Option<(&Kinematics, &[ChannelSmoothing])>,
+) -> Result<CorrectedBranch, PipelineError> {
+    let n = model.n_coords();
+    let frames = measured.len() / n;
+    let mut timings = Vec::new();
+    let mut clock = Instant::now();
+    let mut lap = |name: &str, timings: &mut Vec<(String, f64)>| {
+        timings.push((name.to_string(), clock.elapsed().as_secs_f64()));
+        clock = Instant::now();
+    };
+    let final_metric = Metric::new(model_used, &settings.projection.metric)?;
     let mut ik_reports = Vec::new();
     let (mut corrected, smoothing, position_reports) = match settings.sequence {
         Sequence::FilterThenProject => {
+            let Some((baseline, baseline_info)) = start else {
+                return Err(PipelineError::Settings(
+                    "the filter_then_project order projects the smoothed baseline".into(),
+                ));
+            };
             let mut k = baseline.clone();
             let reports = projection::project_positions(
-                &model_used,
+                model_used,
                 &final_metric,
                 &settings.projection,
                 &mut k.q,
@@ -612,16 +758,16 @@ pub fn process_trial(
                 }
             }
             lap("differentiation", &mut timings);
-            (k, baseline_info, reports)
+            (k, baseline_info.to_vec(), reports)
         }
         Sequence::ProjectThenSmooth => {
             let q;
-            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
-            let (mut k, info) = smooth_all(&q, n, dt, input.rate_hz, &settings.smoother, &names)?;
+            let (mut k, info) = smooth_all(&q, n, dt, rate_hz, &settings.smoother, names)?;
             lap("smoothing_consistent", &mut timings);
             let reports = projection::project_positions(
-                &model_used,
+                model_used,
                 &final_metric,
                 &settings.projection,
                 &mut k.q,
@@ -631,14 +777,14 @@ pub fn process_trial(
         }
         Sequence::Driven => {
             let q;
-            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
             let Smoother::Spline(spline) = &settings.smoother else {
                 return Err(PipelineError::Settings(
                     "the driven sequence smooths the joint angles with the spline smoother".into(),
                 ));
             };
-            let dk = driven::silva_ambrosio(&model_used, &q, dt, spline)
+            let dk = driven::silva_ambrosio(model_used, &q, dt, spline)
                 .map_err(|e| PipelineError::Settings(format!("driven kinematics: {e}")))?;
             let info = dk
                 .smoothing
@@ -655,7 +801,7 @@ pub fn process_trial(
                 qdd: dk.qdd,
             };
             let reports = projection::project_positions(
-                &model_used,
+                model_used,
                 &final_metric,
                 &settings.projection,
                 &mut k.q,
@@ -665,7 +811,7 @@ pub fn process_trial(
         }
         Sequence::JointAngles => {
             let q;
-            (q, ik_reports) = inverse_kinematics(&model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
             lap("ik_projection", &mut timings);
             let chain = synth::ChainKinematics::new(model)
                 .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;
@@ -676,14 +822,8 @@ pub fn process_trial(
                 .flatten()
                 .collect();
             let angle_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
-            let (sm, info) = smooth_all(
-                &angles,
-                nj,
-                dt,
-                input.rate_hz,
-                &settings.smoother,
-                &angle_names,
-            )?;
+            let (sm, info) =
+                smooth_all(&angles, nj, dt, rate_hz, &settings.smoother, &angle_names)?;
             lap("smoothing_angles", &mut timings);
             let mut k = Kinematics {
                 q: vec![f64::NAN; frames * n],
@@ -705,8 +845,7 @@ pub fn process_trial(
                 let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
                 for start in [0, frames - seg] {
                     let part = &q[start * n..(start + seg) * n];
-                    let (kn, _) =
-                        smooth_all(part, n, dt, input.rate_hz, &settings.smoother, &names)?;
+                    let (kn, _) = smooth_all(part, n, dt, rate_hz, &settings.smoother, names)?;
                     for g in 0..seg {
                         let f = start + g;
                         let t = f as f64 * dt;
@@ -736,7 +875,7 @@ pub fn process_trial(
                 }
             }
             let reports = projection::project_positions(
-                &model_used,
+                model_used,
                 &final_metric,
                 &settings.projection,
                 &mut k.q,
@@ -746,13 +885,13 @@ pub fn process_trial(
         }
     };
     // Frames without enough markers stay empty.
-    for &k in &flagged {
+    for &k in flagged {
         for a in [&mut corrected.q, &mut corrected.qd, &mut corrected.qdd] {
             a[k * n..(k + 1) * n].fill(f64::NAN);
         }
     }
     let rate_reports = projection::project_rates(
-        &model_used,
+        model_used,
         &final_metric,
         &corrected.q,
         &mut corrected.qd,
@@ -760,49 +899,25 @@ pub fn process_trial(
     );
     lap("rate_projection", &mut timings);
 
-    // 6. Inverse dynamics, corrected and baseline.
-    let loads_per_frame = ExternalForceSeries::resample(&input.forces, &input.time);
     let loads = invdyn::inverse_dynamics(
-        &model_used,
+        model_used,
         &settings.invdyn,
         &corrected.q,
         &corrected.qd,
         &corrected.qdd,
-        &loads_per_frame,
-    )?;
-    let mut baseline = baseline;
-    for &k in &flagged {
-        for a in [&mut baseline.q, &mut baseline.qd, &mut baseline.qdd] {
-            a[k * n..(k + 1) * n].fill(f64::NAN);
-        }
-    }
-    let baseline_loads = invdyn::inverse_dynamics(
-        &model_used,
-        &settings.invdyn,
-        &baseline.q,
-        &baseline.qd,
-        &baseline.qdd,
-        &loads_per_frame,
+        loads_per_frame,
     )?;
     lap("inverse_dynamics", &mut timings);
-    Ok(Outcome {
-        settings: settings.clone(),
-        time: input.time.clone(),
-        measured,
-        corrected,
-        baseline,
-        model: model_used,
-        parameters,
-        ik_reports,
-        position_reports,
-        rate_reports,
-        loads,
-        baseline_loads,
-        gaps,
-        flagged_frames: flagged,
-        smoothing,
+    Ok(CorrectedBranch {
+        result: Corrected {
+            kin: corrected,
+            smoothing,
+            ik_reports,
+            position_reports,
+            rate_reports,
+            loads,
+        },
         timings,
-        estimated_markers,
     })
 }
 
