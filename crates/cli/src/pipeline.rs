@@ -830,22 +830,39 @@ fn corrected_chain(
                 qd: vec![f64::NAN; frames * n],
                 qdd: vec![f64::NAN; frames * n],
             };
-            for f in 0..frames {
-                let r = f * nj..(f + 1) * nj;
-                if let Ok(st) = chain.natural(&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]) {
-                    k.q[f * n..(f + 1) * n].copy_from_slice(&st.q);
-                    k.qd[f * n..(f + 1) * n].copy_from_slice(&st.qd);
-                    k.qdd[f * n..(f + 1) * n].copy_from_slice(&st.qdd);
-                }
-            }
+            // the frames in parallel
+            k.q.par_chunks_mut(n)
+                .zip(k.qd.par_chunks_mut(n))
+                .zip(k.qdd.par_chunks_mut(n))
+                .enumerate()
+                .for_each(|(f, ((q, qd), qdd))| {
+                    let r = f * nj..(f + 1) * nj;
+                    if let Ok(st) = chain.natural(&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]) {
+                        q.copy_from_slice(&st.q);
+                        qd.copy_from_slice(&st.qd);
+                        qdd.copy_from_slice(&st.qdd);
+                    }
+                });
             if settings.end_blend_s > 0.0 && frames > 1 {
                 let t_end = (frames - 1) as f64 * dt;
                 let tb = settings.end_blend_s;
                 // the natural-coordinate spline of the IK result on an end segment only
                 let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
-                for start in [0, frames - seg] {
+                // both end segments smoothed side by side
+                let smooth_seg = |start: usize| {
                     let part = &q[start * n..(start + seg) * n];
-                    let (kn, _) = smooth_all(part, n, dt, rate_hz, &settings.smoother, names)?;
+                    smooth_all(part, n, dt, rate_hz, &settings.smoother, names).map(|r| r.0)
+                };
+                let (first, last) = if seg == frames {
+                    (smooth_seg(0)?, None)
+                } else {
+                    let (a, b) = rayon::join(|| smooth_seg(0), || smooth_seg(frames - seg));
+                    (a?, Some(b?))
+                };
+                for (start, kn) in [(0, Some(first)), (frames - seg, last)] {
+                    let Some(kn) = kn else {
+                        break;
+                    };
                     for g in 0..seg {
                         let f = start + g;
                         let t = f as f64 * dt;
@@ -868,9 +885,6 @@ fn corrected_chain(
                                 }
                             }
                         }
-                    }
-                    if seg == frames {
-                        break;
                     }
                 }
             }

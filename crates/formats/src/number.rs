@@ -18,7 +18,8 @@ pub fn push_number(s: &mut String, v: f64) {
         s.push('0');
         return;
     }
-    if v.fract() == 0.0 && v.abs() < 1e15 {
+    // integral (a cast and a comparison: `fract` is a libm call on baseline x86-64)
+    if v.abs() < 1e15 && (v as i64) as f64 == v {
         use std::fmt::Write as _;
         let _ = write!(s, "{}", v as i64);
         return;
