@@ -129,16 +129,16 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
     }
     need(4, "X1 Y1 Z1")?;
 
-    // Data rows: everything after line 5 that is not blank.
-    let mut positions: Vec<[f64; 3]> = Vec::with_capacity(n_frames.min(1 << 20) * n_markers);
-    let mut first_frame = None;
-    let mut prev_frame: Option<usize> = None;
-    let mut rows = 0usize;
-    for (i, line) in lines.iter().enumerate().skip(5) {
-        let lineno = i + 1;
-        if line.trim().is_empty() {
-            continue;
-        }
+    // Data rows: everything after line 5 that is not blank, parsed in parallel (blocks of
+    // rows); the errors are then taken in line order, as a serial reader would meet them.
+    let data: Vec<(usize, &str)> = lines
+        .iter()
+        .enumerate()
+        .skip(5)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| (i + 1, *l))
+        .collect();
+    let parse_row = |lineno: usize, line: &str, out: &mut Vec<[f64; 3]>| -> RowResult {
         let fields: Vec<&str> = line
             .trim_end_matches('\r')
             .split('\t')
@@ -149,17 +149,10 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
         } else {
             fields
         };
-        if rows >= n_frames {
-            return Err(FormatError::text(
-                source,
-                lineno,
-                format!("more data rows than NumFrames = {n_frames}"),
-            ));
-        }
         if fields.len() > 2 + 3 * n_markers {
             // Allow trailing empty fields only.
             if fields[2 + 3 * n_markers..].iter().any(|f| !f.is_empty()) {
-                return Err(FormatError::text(
+                return RowResult::Early(FormatError::text(
                     source,
                     lineno,
                     format!(
@@ -171,34 +164,24 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
             }
         }
         let fr = fields[0];
-        let frame: usize = fr
+        let Some(frame) = fr
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite() && *v >= 0.0 && v.fract() == 0.0 && *v < 1e12)
             .map(|v| v as usize)
-            .ok_or_else(|| {
-                FormatError::text_col(
-                    source,
-                    lineno,
-                    "Frame#",
-                    format!("`{fr}` is not a frame number"),
-                )
-            })?;
-        if let Some(p) = prev_frame {
-            if frame != p + 1 {
-                return Err(FormatError::text_col(
-                    source,
-                    lineno,
-                    "Frame#",
-                    format!("frame numbers jump from {p} to {frame}"),
-                ));
-            }
-        } else {
-            first_frame = Some(frame);
-        }
-        prev_frame = Some(frame);
+        else {
+            return RowResult::Early(FormatError::text_col(
+                source,
+                lineno,
+                "Frame#",
+                format!("`{fr}` is not a frame number"),
+            ));
+        };
         if fields.len() < 2 {
-            return Err(FormatError::text_col(source, lineno, "Time", "missing"));
+            return RowResult::Late(
+                frame,
+                FormatError::text_col(source, lineno, "Time", "missing"),
+            );
         }
         for (m, label) in labels.iter().enumerate() {
             let mut p = [f64::NAN; 3];
@@ -207,21 +190,27 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
                 if f.is_empty() {
                     continue;
                 }
-                let v: f64 = f.parse().map_err(|_| {
-                    FormatError::text_col(
-                        source,
-                        lineno,
-                        format!("{label} {axis}"),
-                        format!("`{f}` is not a number"),
-                    )
-                })?;
+                let Ok(v) = f.parse::<f64>() else {
+                    return RowResult::Late(
+                        frame,
+                        FormatError::text_col(
+                            source,
+                            lineno,
+                            format!("{label} {axis}"),
+                            format!("`{f}` is not a number"),
+                        ),
+                    );
+                };
                 if v.is_infinite() {
-                    return Err(FormatError::text_col(
-                        source,
-                        lineno,
-                        format!("{label} {axis}"),
-                        "infinite coordinate",
-                    ));
+                    return RowResult::Late(
+                        frame,
+                        FormatError::text_col(
+                            source,
+                            lineno,
+                            format!("{label} {axis}"),
+                            "infinite coordinate",
+                        ),
+                    );
                 }
                 p[c] = v * factor;
             }
@@ -229,9 +218,61 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
             if p.iter().any(|v| v.is_nan()) {
                 p = [f64::NAN; 3];
             }
-            positions.push(p);
+            out.push(p);
         }
-        rows += 1;
+        RowResult::Ok(frame)
+    };
+    // rows beyond NumFrames are an error at the first of them (after the rows before it)
+    let considered = &data[..data.len().min(n_frames)];
+    let blocks: Vec<(Vec<RowResult>, Vec<[f64; 3]>)> = considered
+        .par_chunks(128)
+        .map(|rows| {
+            let mut pos = Vec::with_capacity(rows.len() * n_markers);
+            let res = rows
+                .iter()
+                .map(|&(lineno, line)| parse_row(lineno, line, &mut pos))
+                .collect();
+            (res, pos)
+        })
+        .collect();
+    let mut positions: Vec<[f64; 3]> = Vec::with_capacity(considered.len() * n_markers);
+    let mut first_frame = None;
+    let mut prev_frame: Option<usize> = None;
+    let mut rows = 0usize;
+    let mut row_lines = considered.iter().map(|r| r.0);
+    for (res, pos) in blocks {
+        for r in res {
+            let lineno = row_lines.next().unwrap_or(0);
+            let frame = match r {
+                RowResult::Early(e) => return Err(e),
+                RowResult::Ok(f) | RowResult::Late(f, _) => f,
+            };
+            if let Some(p) = prev_frame {
+                if frame != p + 1 {
+                    return Err(FormatError::text_col(
+                        source,
+                        lineno,
+                        "Frame#",
+                        format!("frame numbers jump from {p} to {frame}"),
+                    ));
+                }
+            } else {
+                first_frame = Some(frame);
+            }
+            prev_frame = Some(frame);
+            if let RowResult::Late(_, e) = r {
+                return Err(e);
+            }
+            rows += 1;
+        }
+        positions.extend_from_slice(&pos);
+    }
+    if let Some(&(lineno, _)) = data.get(n_frames) {
+        return Err(FormatError::text(
+            source,
+            lineno,
+            format!("more data rows than NumFrames = {n_frames}"),
+        ));
     }
     if rows != n_frames {
         return Err(FormatError::text(
@@ -248,6 +289,15 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
         n_frames,
         positions,
     })
+}
+
+/// What parsing one data row found: its frame number, or an error met before the frame
+/// number was known (`Early`) or after it (`Late`, with the frame number: a jump in the
+/// frame numbers is reported first, as a serial reader would).
+enum RowResult {
+    Ok(usize),
+    Early(FormatError),
+    Late(usize, FormatError),
 }
 
 /// Writes `trial` as an OpenSim 4 TRC file (atomically; see [`crate::write_atomic`]).
@@ -351,4 +401,83 @@ pub(crate) fn fmt_num(v: f64) -> String {
     let mut s = String::new();
     crate::number::push_number_or_nan(&mut s, v);
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A TRC text of `rows` frames of one marker `M` (frame numbers from 1, 100 Hz, mm).
+    fn text(rows: usize, num_frames: usize) -> Vec<String> {
+        let mut t = vec![
+            "PathFileType\t4\t(X/Y/Z)\tt.trc".to_string(),
+            "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits".to_string(),
+            format!("100\t100\t{num_frames}\t1\tmm"),
+            "Frame#\tTime\tM".to_string(),
+            "\t\tX1\tY1\tZ1".to_string(),
+        ];
+        for k in 0..rows {
+            t.push(format!("{}\t{}\t{}\t2\t3", k + 1, k as f64 * 0.01, k));
+        }
+        t
+    }
+
+    fn error_of(lines: &[String]) -> String {
+        parse(&lines.join("\n"), "t.trc")
+            .expect_err("an error")
+            .to_string()
+    }
+
+    #[test]
+    fn rows_parse_in_parallel_blocks_and_read_back_in_order() {
+        let t = parse(&text(1000, 1000).join("\n"), "t.trc").expect("parsed");
+        assert_eq!(t.n_frames, 1000);
+        assert_eq!(t.first_frame, 1);
+        for (k, p) in t.positions.iter().enumerate() {
+            assert_eq!(*p, [k as f64, 2.0, 3.0]); // in the file's units
+        }
+    }
+
+    #[test]
+    fn errors_come_in_line_order_across_blocks() {
+        // a bad value on line 306 (row 301, the third block) and one on line 456
+        let mut t = text(1000, 1000);
+        t[305] = "301\t3\tx\t2\t3".into();
+        t[455] = "451\t4.5\ty\t2\t3".into();
+        let e = error_of(&t);
+        assert!(
+            e.contains("t.trc") && e.contains("306") && e.contains("`x`"),
+            "{e}"
+        );
+        // a frame-number jump before a bad value in the same block is reported first
+        let mut t = text(1000, 1000);
+        t[200] = "999\t1.95\t5\t2\t3".into();
+        t[201] = "197\t1.96\tz\t2\t3".into();
+        let e = error_of(&t);
+        assert!(
+            e.contains("201") && e.contains("jump from 195 to 999"),
+            "{e}"
+        );
+        // a row that names a jumped frame and holds a bad value: the jump comes first
+        let mut t = text(300, 300);
+        t[250] = "7\t2.45\tw\t2\t3".into();
+        let e = error_of(&t);
+        assert!(e.contains("251") && e.contains("jump"), "{e}");
+    }
+
+    #[test]
+    fn rows_beyond_num_frames_and_missing_rows_are_named() {
+        let e = error_of(&text(300, 200));
+        assert!(
+            e.contains("206") && e.contains("more data rows than NumFrames = 200"),
+            "{e}"
+        );
+        // a malformed row before the extra ones is met first
+        let mut t = text(300, 200);
+        t[100] = "96\t0.95\tbad\t2\t3".into();
+        let e = error_of(&t);
+        assert!(e.contains("101") && e.contains("`bad`"), "{e}");
+        let e = error_of(&text(150, 200));
+        assert!(e.contains("150 data rows but NumFrames = 200"), "{e}");
+    }
 }
