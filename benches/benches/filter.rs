@@ -2,6 +2,9 @@
 //! sampling, odd padding with SciPy's default padlen (15). The same data and filter are timed
 //! in SciPy by `benches/scripts/filtfilt_scipy.py`; figures in docs/PERFORMANCE.md ("Filter").
 //!
+//! Also the maximum-likelihood smoothing spline (m = 5, the pipeline's) of 48 channels × 6001
+//! samples: one channel at a time and `smooth_splines` (lanes, shared gain tables).
+//!
 //! Run: `cargo bench -p kinecon-benches --bench filter`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
@@ -68,5 +71,65 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// 48 channels × 6001 samples at 100 Hz like the measured coordinates of a 60 s trial: slow
+/// motions of different frequencies and amplitudes with 1–4 mm of noise, and (as for points
+/// and axes that do not move) 8 channels of noise about a constant.
+fn spline_data() -> Vec<Vec<f64>> {
+    let mut s = 0x2545_F491_4F6C_DD1Du64;
+    let mut noise = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    (0..CHANNELS)
+        .map(|c| {
+            (0..6001)
+                .map(|i| {
+                    let t = i as f64 / RATE;
+                    let motion = if c % 6 == 5 {
+                        0.0
+                    } else {
+                        0.3 * (2.0 * std::f64::consts::PI * (0.3 + 0.04 * c as f64) * t + c as f64)
+                            .sin()
+                    };
+                    0.1 * c as f64 + motion + 0.001 * (1 + c % 4) as f64 * noise()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+fn bench_spline(c: &mut Criterion) {
+    let x = spline_data();
+    let refs: Vec<&[f64]> = x.iter().map(|v| v.as_slice()).collect();
+    let st = filter::SplineSettings {
+        order: 5,
+        ..Default::default()
+    };
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a pool");
+    let mut group = c.benchmark_group("spline_48x6001");
+    group.sample_size(10);
+    group.bench_function("one_at_a_time_1_thread", |b| {
+        b.iter(|| {
+            black_box(
+                refs.iter()
+                    .map(|y| filter::smooth_spline(y, 0.01, &st))
+                    .collect::<Vec<_>>(),
+            )
+        })
+    });
+    group.bench_function("smooth_splines_1_thread", |b| {
+        b.iter(|| one.install(|| black_box(filter::smooth_splines(&refs, 0.01, &st))))
+    });
+    group.bench_function("smooth_splines_parallel", |b| {
+        b.iter(|| black_box(filter::smooth_splines(&refs, 0.01, &st)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_spline);
 criterion_main!(benches);
