@@ -14,7 +14,6 @@ use crate::pipeline::{Kinematics, TrialInput};
 use anyhow::{bail, Context};
 use invdyn::{ExternalForceSeries, TrialDynamics};
 use natcoord::Model;
-use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -342,13 +341,10 @@ pub fn write_csv(
     })
 }
 
-/// Rows per block formatted by one task in [`write_csv_rows`].
-const CSV_BLOCK: usize = 256;
-
 /// [`write_csv`] with row k produced by `fill(k, row)` (row empty on entry): blocks of rows
 /// are generated and formatted in parallel (rayon) with the shortest round-trip decimal
-/// (NaN as an empty field), then written in order into the temporary file — no table of
-/// rows and no single string of the whole file is built.
+/// (NaN as an empty field) and written in order, a few blocks at a time into reused
+/// buffers ([`formats::blocks`]) — no table of rows and no string of the whole file.
 pub fn write_csv_rows<F>(
     path: &Path,
     header: &[String],
@@ -360,38 +356,29 @@ where
     F: Fn(usize, &mut Vec<f64>) + Sync,
 {
     formats::ensure_not_input(path, inputs)?;
-    let starts: Vec<usize> = (0..n_rows).step_by(CSV_BLOCK).collect();
-    let blocks: Vec<String> = starts
-        .par_iter()
-        .map(|&k0| {
-            // 25 bytes a value: the longest shortest-round-trip decimals plus the comma
-            let mut b = String::with_capacity(CSV_BLOCK * header.len() * 25);
-            let mut row = Vec::with_capacity(header.len());
-            for k in k0..(k0 + CSV_BLOCK).min(n_rows) {
-                row.clear();
-                fill(k, &mut row);
-                for (i, v) in row.iter().enumerate() {
-                    if i > 0 {
-                        b.push(',');
-                    }
-                    formats::number::push_number(&mut b, *v);
-                }
-                b.push('\n');
-            }
-            b
-        })
-        .collect();
     let head = header.join(",") + "\n";
+    let width = header.len();
     formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
         let err = |e: std::io::Error| formats::FormatError::Invalid {
             file: path.display().to_string(),
             message: format!("cannot write: {e}"),
         };
         w.write_all(head.as_bytes()).map_err(err)?;
-        for b in &blocks {
-            w.write_all(b.as_bytes()).map_err(err)?;
-        }
-        Ok(())
+        formats::blocks::write_blocks(w, n_rows, |rows, b| {
+            let mut row = Vec::with_capacity(width);
+            for k in rows {
+                row.clear();
+                fill(k, &mut row);
+                for (i, v) in row.iter().enumerate() {
+                    if i > 0 {
+                        b.push(',');
+                    }
+                    formats::number::push_number(b, *v);
+                }
+                b.push('\n');
+            }
+        })
+        .map_err(err)
     })
     .map_err(flat)
 }

@@ -8,13 +8,6 @@ use clap::{Parser, Subcommand};
 mod commands;
 use cli as _;
 
-/// mimalloc instead of the system allocator: a trial's large buffers (a few MB each) are
-/// allocated and freed many times, and the system allocator maps and unmaps each one, so
-/// every use faults fresh zeroed pages in; mimalloc keeps and reuses them (≈ 10 % of a
-/// `process` run's CPU time was page faults, docs/PERFORMANCE.md).
-#[global_allocator]
-static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 /// kinecon — kinematically consistent inverse dynamics in natural coordinates.
 #[derive(Parser, Debug)]
 #[command(name = "kinecon", version, about, long_about = None)]

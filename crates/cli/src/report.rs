@@ -291,8 +291,9 @@ impl DynColumns {
 /// The per-frame record of report.json, column by column (compact for long trials): for
 /// every frame its number, time and flag; per stage (ik, position, velocity, acceleration)
 /// status, iterations and max|C| before/after; per inverse dynamics (corrected,
-/// filtered-only) status and residuals. Non-finite values are `null`.
-pub fn frames_columns(o: &Outcome) -> Value {
+/// filtered-only) status and residuals. Non-finite values are `null`. Returned as compact
+/// JSON text, serialized straight from the columns (no tree of values for 6001 × 30 numbers).
+pub fn frames_columns(o: &Outcome) -> serde_json::Result<String> {
     #[derive(serde::Serialize)]
     struct Columns<'a> {
         frame: Vec<usize>,
@@ -319,14 +320,13 @@ pub fn frames_columns(o: &Outcome) -> Value {
         dynamics: DynColumns::of(n, &o.loads),
         dynamics_filtered_only: DynColumns::of(n, &o.baseline_loads),
     };
-    serde_json::to_value(&c).unwrap_or(Value::Null)
+    serde_json::to_string(&c)
 }
 
-/// `report` (a JSON object) pretty-printed with `key: value` appended as its last member,
-/// `value` printed compactly (one line), and a final newline.
-pub fn pretty_with_compact(report: &Value, key: &str, value: &Value) -> serde_json::Result<String> {
+/// `report` (a JSON object) pretty-printed with `key: tail` appended as its last member,
+/// `tail` being compact JSON text (one line), and a final newline.
+pub fn pretty_with_compact(report: &Value, key: &str, tail: &str) -> serde_json::Result<String> {
     let mut text = serde_json::to_string_pretty(report)?;
-    let tail = serde_json::to_string(value)?;
     let k = serde_json::to_string(key)?;
     match text.rfind('}') {
         Some(end) if report.as_object().is_some() => {
@@ -544,13 +544,14 @@ mod tests {
     fn appends_a_compact_member_and_stays_valid_json() {
         let r = json!({"a": 1, "b": {"c": [1, 2]}});
         let v = json!({"x": [1.5, null, 3], "s": ["converged"]});
-        let t = pretty_with_compact(&r, "frames", &v).expect("text");
+        let tail = serde_json::to_string(&v).expect("compact");
+        let t = pretty_with_compact(&r, "frames", &tail).expect("text");
         let back: Value = serde_json::from_str(&t).expect("valid JSON");
         assert_eq!(back["a"], 1);
         assert_eq!(back["b"]["c"][1], 2);
         assert_eq!(back["frames"], v);
         assert!(t.ends_with("}\n"));
-        let empty = pretty_with_compact(&json!({}), "frames", &v).expect("text");
+        let empty = pretty_with_compact(&json!({}), "frames", &tail).expect("text");
         assert_eq!(
             serde_json::from_str::<Value>(&empty).expect("valid")["frames"],
             v

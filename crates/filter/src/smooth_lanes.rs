@@ -527,6 +527,12 @@ impl<const D: usize> GainTable<D> {
                 log_product_flush(&mut prod_s, &mut sum_logs);
                 t.logs_at.push(sum_logs);
             }
+            if t.onset < n && prod_s == 1.0 {
+                // steady and folded: every later test sees this sum (ln 1 = 0 is all a later
+                // fold would add)
+                t.logs_at.resize(n / PRUNE_CHECK, sum_logs);
+                break;
+            }
         }
         log_product_flush(&mut prod_s, &mut sum_logs);
         t.logs_end = sum_logs;
@@ -568,26 +574,29 @@ impl<const D: usize> SmootherPlan<D> {
     }
 
     /// The smoothed scaled states of the normalised, complete signal `y` and σ̂² — what
-    /// `kalman` with a store and `rts` give, bit for bit.
+    /// `kalman` with a store and `rts` give, bit for bit. Only the filtered states are kept
+    /// (n × D values): the backward pass recomputes each prediction F x_k|k with the forward
+    /// pass's operations and overwrites the filtered states with the smoothed ones.
     pub(crate) fn apply(&self, y: &[f64], h: f64) -> Option<(Vec<[f64; D]>, f64)> {
         let n = y.len();
         let t = &self.gains;
         let (f, _) = model::<D>(h, 1.0);
+        let predict = |x: &[f64; D]| {
+            let mut xp = [0.0; D];
+            for i in 0..D {
+                for j in i..D {
+                    xp[i] += f[i][j] * x[j];
+                }
+            }
+            xp
+        };
         let (mut x, _) = prior::<D>();
-        let mut xp_all = vec![[0.0; D]; n];
-        let mut xf_all = vec![[0.0; D]; n];
+        let mut xs = vec![[0.0; D]; n];
         let (mut sum_e2, mut steady_e2) = (0.0f64, 0.0f64);
         for (k, &yk) in y.iter().enumerate() {
             if k > 0 {
-                let mut xp = [0.0; D];
-                for i in 0..D {
-                    for j in i..D {
-                        xp[i] += f[i][j] * x[j];
-                    }
-                }
-                x = xp;
+                x = predict(&x);
             }
-            xp_all[k] = x;
             let e = yk - x[0];
             if k < t.onset {
                 let g = &t.g[k];
@@ -603,7 +612,7 @@ impl<const D: usize> SmootherPlan<D> {
                 }
                 steady_e2 += e * e;
             }
-            xf_all[k] = x;
+            xs[k] = x;
         }
         if t.onset < n {
             sum_e2 += steady_e2 / t.s_st;
@@ -616,15 +625,17 @@ impl<const D: usize> SmootherPlan<D> {
         if !sigma2.is_finite() {
             return None;
         }
-        let mut xs = xf_all.clone();
+        // xs[k] holds x_k|k until step k of this loop makes it the smoothed state
         for k in (0..n.saturating_sub(1)).rev() {
             let c = if k < t.onset { &self.c[k] } else { &self.c_st };
+            let xf = xs[k];
+            let xp = predict(&xf);
             let mut d = [0.0; D];
             for i in 0..D {
-                d[i] = xs[k + 1][i] - xp_all[k + 1][i];
+                d[i] = xs[k + 1][i] - xp[i];
             }
             for i in 0..D {
-                let mut acc = xf_all[k][i];
+                let mut acc = xf[i];
                 for j in 0..D {
                     acc += c[i][j] * d[j];
                 }
@@ -1051,7 +1062,8 @@ fn smooth_splines_d<const D: usize>(
                 .collect()
         }
     };
-    // 3. the final passes: complete signals of the same length and λ share one plan
+    // 3. the final passes: complete signals through a plan (shared by those of the same
+    // length and λ), the others through the one-signal pass
     let used_ll = |ll: f64| ll - settings.smoothing_factor.log10();
     let mut finals = chosen;
     finals.sort_by(|a, b| {
@@ -1079,7 +1091,7 @@ fn smooth_splines_d<const D: usize>(
         .par_iter()
         .flat_map_iter(|run| {
             let (k0, ll0) = run[0];
-            if run.len() == 1 || !complete[k0] {
+            if !complete[k0] {
                 let (i, y, y0, scale) = &pending[k0];
                 return vec![(*i, finish::<D>(y, *y0, *scale, dt, ll0, settings))];
             }

@@ -57,6 +57,7 @@
 //! write→read round trips and random mutations of the real files.
 
 mod atomic;
+pub mod blocks;
 pub mod c3d;
 mod c3d_params;
 pub mod csv;

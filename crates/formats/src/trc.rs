@@ -309,23 +309,47 @@ pub fn write(path: impl AsRef<Path>, trial: &MarkerTrial) -> Result<(), FormatEr
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let parts = to_parts(trial, &name)?;
+    let header = header(trial, &name)?;
     crate::write_atomic(path, |w| {
-        for p in &parts {
-            w.write_all(p.as_bytes())
-                .map_err(|e| FormatError::io(path, "cannot write", e))?;
-        }
-        Ok(())
+        w.write_all(header.as_bytes())
+            .and_then(|_| write_rows(w, trial))
+            .map_err(|e| FormatError::io(path, "cannot write", e))
     })
 }
 
 /// The TRC text of `trial`; `name` goes on the first line.
 pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
-    Ok(to_parts(trial, name)?.concat())
+    let mut out = header(trial, name)?.into_bytes();
+    write_rows(&mut out, trial).map_err(|e| FormatError::invalid(name, e.to_string()))?;
+    String::from_utf8(out).map_err(|e| FormatError::invalid(name, e.to_string()))
 }
 
-/// The TRC text in consecutive parts: the header, then blocks of rows formatted in parallel.
-fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError> {
+/// The data rows, formatted in parallel blocks ([`crate::blocks`]).
+fn write_rows(w: &mut dyn std::io::Write, trial: &MarkerTrial) -> std::io::Result<()> {
+    let m = trial.labels.len();
+    crate::blocks::write_blocks(w, trial.n_frames, |rows, b| {
+        use std::fmt::Write as _;
+        for k in rows {
+            let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
+            for j in 0..m {
+                let p = trial.get(k, j);
+                if p.iter().any(|v| v.is_nan()) {
+                    b.push_str("\t\t\t");
+                } else {
+                    for v in p {
+                        b.push('\t');
+                        crate::number::push_number(b, v);
+                    }
+                }
+            }
+            b.push('\n');
+        }
+    })
+}
+
+/// The header lines of `trial` (checked: marker names that TRC can hold, no infinite
+/// coordinate).
+fn header(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
     trial.check(name)?;
     for l in &trial.labels {
         if l.is_empty() || l.contains(['\t', '\n', '\r']) || l.trim() != l {
@@ -342,7 +366,7 @@ fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError>
     }
     let m = trial.labels.len();
     let n = trial.n_frames;
-    let mut s = String::with_capacity(64 + n * (m * 3 * 12 + 16));
+    let mut s = String::with_capacity(256 + 16 * m);
     use std::fmt::Write as _;
     let r = fmt_num(trial.rate_hz);
     let _ = writeln!(s, "PathFileType\t4\t(X/Y/Z)\t{name}");
@@ -366,33 +390,7 @@ fn to_parts(trial: &MarkerTrial, name: &str) -> Result<Vec<String>, FormatError>
         let _ = write!(s, "\tX{j}\tY{j}\tZ{j}");
     }
     s.push_str("\n\n");
-    // Rows are formatted in parallel blocks (rayon) and joined in order.
-    let mut parts = vec![s];
-    let rows: Vec<String> = (0..n)
-        .collect::<Vec<_>>()
-        .par_chunks(256)
-        .map(|ks| {
-            let mut b = String::with_capacity(ks.len() * (m * 3 * 25 + 32));
-            for &k in ks {
-                let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
-                for j in 0..m {
-                    let p = trial.get(k, j);
-                    if p.iter().any(|v| v.is_nan()) {
-                        b.push_str("\t\t\t");
-                    } else {
-                        for v in p {
-                            b.push('\t');
-                            crate::number::push_number(&mut b, v);
-                        }
-                    }
-                }
-                b.push('\n');
-            }
-            b
-        })
-        .collect();
-    parts.extend(rows);
-    Ok(parts)
+    Ok(s)
 }
 
 /// Shortest representation that parses back to the same value (`-0` written as `0`).

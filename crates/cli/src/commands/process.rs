@@ -471,7 +471,9 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     };
     // One thread per output: the formatting inside runs on the rayon pool, while a thread
     // that waits for its file to reach the disk (fsync before the rename) blocks no worker.
-    let (trc, frames, corr, base, plots) = std::thread::scope(|sc| {
+    let (trc, frames, corr, base, plots, frames_json) = std::thread::scope(|sc| {
+        // the per-frame columns of report.json, serialized beside the tables
+        let frames_json = sc.spawn(|| cli::report::frames_columns(&outcome));
         let trc = sc.spawn(write_trc);
         let frames = sc.spawn(write_frames);
         let corr = sc.spawn(|| write_pair(out, &outcome.corrected, &outcome.loads));
@@ -489,8 +491,12 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
             plots
                 .join()
                 .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
+            frames_json
+                .join()
+                .map_err(|_| anyhow::anyhow!("the report writer panicked")),
         )
     });
+    let frames_json = frames_json??;
     let mut outputs = Vec::new();
     outputs.extend(trc?);
     outputs.extend(corr?);
@@ -572,11 +578,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     });
     // Pretty-printed, except the per-frame columns (last key), which stay on one line each
     // block so that long trials keep a small, readable file.
-    let text = cli::report::pretty_with_compact(
-        &report,
-        "frames",
-        &cli::report::frames_columns(&outcome),
-    )?;
+    let text = cli::report::pretty_with_compact(&report, "frames", &frames_json)?;
     cli::io::write_text(&report_path, &text, &inputs)?;
     progress.done();
 

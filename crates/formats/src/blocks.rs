@@ -1,0 +1,62 @@
+//! Text tables written block by block: waves of row blocks formatted in parallel (rayon)
+//! into buffers that are reused from wave to wave, each wave written in order before the
+//! next is formatted. A table of any length then needs a few MB of memory, always the same
+//! (a 6001-row kinematics table is 16 MB of text: formatted into fresh memory, its pages
+//! cost more kernel time than the formatting itself).
+
+use rayon::prelude::*;
+use std::io::Write;
+use std::ops::Range;
+
+/// Rows per block.
+pub const BLOCK_ROWS: usize = 64;
+
+/// Blocks per wave (enough to keep every core of the machine busy).
+fn wave_blocks() -> usize {
+    2 * rayon::current_num_threads().max(1)
+}
+
+/// Writes rows `0..n_rows` to `w`: `format(rows, buffer)` appends the text of a block of
+/// consecutive rows to an empty buffer. Returns the first write error.
+pub fn write_blocks<F>(w: &mut dyn Write, n_rows: usize, format: F) -> std::io::Result<()>
+where
+    F: Fn(Range<usize>, &mut String) + Sync,
+{
+    let per_wave = wave_blocks();
+    let mut bufs: Vec<String> = vec![String::new(); per_wave];
+    let mut start = 0;
+    while start < n_rows {
+        bufs.par_iter_mut().enumerate().for_each(|(j, b)| {
+            b.clear();
+            let a = start + j * BLOCK_ROWS;
+            if a < n_rows {
+                format(a..(a + BLOCK_ROWS).min(n_rows), b);
+            }
+        });
+        for b in &bufs {
+            w.write_all(b.as_bytes())?;
+        }
+        start += per_wave * BLOCK_ROWS;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_come_out_in_order_whatever_the_blocks_and_waves() {
+        for n in [0, 1, 63, 64, 65, 1000, 4097] {
+            let mut out = Vec::new();
+            write_blocks(&mut out, n, |rows, b| {
+                for k in rows {
+                    b.push_str(&format!("{k}\n"));
+                }
+            })
+            .expect("written");
+            let want: String = (0..n).map(|k| format!("{k}\n")).collect();
+            assert_eq!(String::from_utf8(out).expect("utf-8"), want, "{n} rows");
+        }
+    }
+}
