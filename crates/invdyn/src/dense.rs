@@ -107,3 +107,71 @@ mod tests {
         assert!(!lu_factor(&mut nan, 2, &mut piv, 1e-12));
     }
 }
+
+/// [`lu_factor_scaled`] for a fixed size N (row-major `[[f64; N]; N]`): the same operations
+/// in the same order, so the same factors bit for bit, with the loop bounds known to the
+/// compiler (the 12 × 12 blocks of the tree elimination).
+pub fn lu_factor_scaled_fixed<const N: usize>(
+    a: &mut [[f64; N]; N],
+    piv: &mut [usize; N],
+    tol: f64,
+    scale: f64,
+) -> bool {
+    if !(scale.is_finite()) || scale == 0.0 {
+        return false;
+    }
+    for k in 0..N {
+        let mut p = k;
+        let mut best = a[k][k].abs();
+        for (r, row) in a.iter().enumerate().skip(k + 1) {
+            let v = row[k].abs();
+            if v > best {
+                best = v;
+                p = r;
+            }
+        }
+        piv[k] = p;
+        // `!(a > b)` also catches a NaN pivot
+        if !(best > tol * scale) || !best.is_finite() {
+            return false;
+        }
+        if p != k {
+            a.swap(k, p);
+        }
+        let d = 1.0 / a[k][k];
+        let krow = a[k];
+        for row in a.iter_mut().skip(k + 1) {
+            let f = row[k] * d;
+            if f != 0.0 {
+                row[k] = f;
+                for c in k + 1..N {
+                    row[c] -= f * krow[c];
+                }
+            } else {
+                row[k] = 0.0;
+            }
+        }
+    }
+    true
+}
+
+/// [`lu_solve`] for the factors of [`lu_factor_scaled_fixed`].
+pub fn lu_solve_fixed<const N: usize>(a: &[[f64; N]; N], piv: &[usize; N], b: &mut [f64; N]) {
+    for k in 0..N {
+        b.swap(k, piv[k]);
+    }
+    for r in 0..N {
+        let mut s = b[r];
+        for c in 0..r {
+            s -= a[r][c] * b[c];
+        }
+        b[r] = s;
+    }
+    for r in (0..N).rev() {
+        let mut s = b[r];
+        for c in r + 1..N {
+            s -= a[r][c] * b[c];
+        }
+        b[r] = s / a[r][r];
+    }
+}

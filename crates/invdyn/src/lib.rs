@@ -188,7 +188,6 @@ pub struct Workspace {
     c: Vec<f64>,
     /// Body-by-body elimination plan of the physical system (tree-structured models).
     tree: Option<TreePlan>,
-    blk: Vec<f64>,
     /// (driver row, first coordinate) of the body blocks the driver rows touch.
     drv_blocks: Vec<(usize, usize)>,
     /// C_q's nonzero 3-blocks (`natcoord::JacobianPattern` order), scattered into `jac`,
@@ -349,8 +348,6 @@ impl TreePlan {
         drv: &[f64],
         rhs: &[f64],
         tol: f64,
-        blk: &mut [f64],
-        piv: &mut [usize],
         x: &mut [f64],
     ) -> bool {
         // the largest entry of Aᵀ: C_q's nonzero blocks and the drivers' body blocks
@@ -379,16 +376,17 @@ impl TreePlan {
                 }
                 *ri = s;
             }
-            let a = &mut blk[..NB * NB];
-            for i in 0..NB {
+            let mut a = [[0.0f64; NB]; NB];
+            for (i, row) in a.iter_mut().enumerate() {
                 for (j, &k) in self.own[b].iter().enumerate() {
-                    a[i * NB + j] = col(k, o + i);
+                    row[j] = col(k, o + i);
                 }
             }
-            if !dense::lu_factor_scaled(a, NB, &mut piv[..NB], tol, scale) {
+            let mut p = [0usize; NB];
+            if !dense::lu_factor_scaled_fixed(&mut a, &mut p, tol, scale) {
                 return false;
             }
-            dense::lu_solve(a, NB, &piv[..NB], &mut r);
+            dense::lu_solve_fixed(&a, &p, &mut r);
             for (j, &k) in self.own[b].iter().enumerate() {
                 x[k] = r[j];
             }
@@ -417,7 +415,6 @@ impl Workspace {
             qe: vec![0.0; n],
             c: vec![0.0; m],
             tree: TreePlan::new(model),
-            blk: vec![0.0; NB * NB],
             jvals: vec![0.0; 3 * model.pattern().n_entries()],
             drv_blocks: driver_blocks(model),
         }
@@ -564,8 +561,6 @@ pub fn inverse_dynamics_frame(
                     &ws.drv,
                     &ws.rhs,
                     settings.singular_tolerance,
-                    &mut ws.blk,
-                    &mut ws.piv,
                     &mut ws.tmp[..n],
                 ) {
                     out.lambda.copy_from_slice(&ws.tmp[..m]);
