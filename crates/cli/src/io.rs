@@ -337,8 +337,36 @@ pub fn write_csv(
     inputs: &[&Path],
 ) -> anyhow::Result<()> {
     write_csv_rows(path, header, rows.len(), inputs, |k, row| {
-        row.extend_from_slice(&rows[k])
+        row.extend(&rows[k])
     })
+}
+
+/// One row of a table being formatted: values appended with [`RowWriter::push`] /
+/// [`RowWriter::extend`] go straight into the block's text, comma-separated, as the
+/// shortest round-trip decimal (NaN as an empty field).
+pub struct RowWriter<'a> {
+    buf: &'a mut String,
+    first: bool,
+}
+
+impl RowWriter<'_> {
+    /// Appends one value.
+    #[inline]
+    pub fn push(&mut self, v: f64) {
+        if !self.first {
+            self.buf.push(',');
+        }
+        self.first = false;
+        formats::number::push_number(self.buf, v);
+    }
+
+    /// Appends values in order.
+    #[inline]
+    pub fn extend(&mut self, vs: &[f64]) {
+        for &v in vs {
+            self.push(v);
+        }
+    }
 }
 
 /// [`write_csv`] with row k produced by `fill(k, row)` (row empty on entry): blocks of rows
@@ -353,11 +381,10 @@ pub fn write_csv_rows<F>(
     fill: F,
 ) -> anyhow::Result<()>
 where
-    F: Fn(usize, &mut Vec<f64>) + Sync,
+    F: Fn(usize, &mut RowWriter) + Sync,
 {
     formats::ensure_not_input(path, inputs)?;
     let head = header.join(",") + "\n";
-    let width = header.len();
     formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
         let err = |e: std::io::Error| formats::FormatError::Invalid {
             file: path.display().to_string(),
@@ -365,16 +392,14 @@ where
         };
         w.write_all(head.as_bytes()).map_err(err)?;
         formats::blocks::write_blocks(w, n_rows, |rows, b| {
-            let mut row = Vec::with_capacity(width);
             for k in rows {
-                row.clear();
-                fill(k, &mut row);
-                for (i, v) in row.iter().enumerate() {
-                    if i > 0 {
-                        b.push(',');
-                    }
-                    formats::number::push_number(b, *v);
-                }
+                fill(
+                    k,
+                    &mut RowWriter {
+                        buf: &mut *b,
+                        first: true,
+                    },
+                );
                 b.push('\n');
             }
         })
@@ -398,9 +423,9 @@ pub fn write_kinematics_csv(
         row.push(time[k]);
         for b in 0..n / natcoord::NB {
             let r = k * n + natcoord::NB * b..k * n + natcoord::NB * (b + 1);
-            row.extend_from_slice(&kin.q[r.clone()]);
-            row.extend_from_slice(&kin.qd[r.clone()]);
-            row.extend_from_slice(&kin.qdd[r]);
+            row.extend(&kin.q[r.clone()]);
+            row.extend(&kin.qd[r.clone()]);
+            row.extend(&kin.qdd[r]);
         }
     })
 }
