@@ -385,7 +385,7 @@ where
 {
     formats::ensure_not_input(path, inputs)?;
     let head = header.join(",") + "\n";
-    formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
+    formats::write_atomic_guarded(path, inputs, |w: &mut (dyn Write + Send)| {
         let err = |e: std::io::Error| formats::FormatError::Invalid {
             file: path.display().to_string(),
             message: format!("cannot write: {e}"),
@@ -432,7 +432,7 @@ pub fn write_kinematics_csv(
 
 /// Writes a text file whole (temporary file + rename), refusing to overwrite `inputs`.
 pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<()> {
-    formats::write_atomic_guarded(path, inputs, |w: &mut dyn Write| {
+    formats::write_atomic_guarded(path, inputs, |w: &mut (dyn Write + Send)| {
         w.write_all(text.as_bytes())
             .map_err(|e| formats::FormatError::Invalid {
                 file: path.display().to_string(),

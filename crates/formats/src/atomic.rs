@@ -5,14 +5,35 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Writes `path` atomically: `fill` writes into a temporary file created in the same
-/// directory, which is flushed, synced and renamed over `path` only if `fill` succeeds.
-/// On any error the temporary file is removed and `path` is left untouched.
+/// directory, which is flushed and renamed over `path` only if `fill` succeeds. On any error
+/// the temporary file is removed and `path` is left untouched; a reader sees the old file
+/// or the whole new one, never a part.
+///
+/// The file is not forced to the disk (no fsync), as OpenSim, NumPy and most tools write
+/// theirs: after a power failure the operating system may not have stored it yet. Callers
+/// that need the data durable at return use [`write_atomic_synced`] (waiting for the disk
+/// cost `kinecon process` ≈ 0.03 s of its ≈ 0.25 s on the project machine).
 ///
 /// This does not know which files are inputs of the run: callers that must not overwrite an
 /// input call [`ensure_not_input`] first (or use [`write_atomic_guarded`]).
 pub fn write_atomic<F>(path: &Path, fill: F) -> Result<(), FormatError>
 where
-    F: FnOnce(&mut dyn Write) -> Result<(), FormatError>,
+    F: FnOnce(&mut (dyn Write + Send)) -> Result<(), FormatError>,
+{
+    write_atomic_with(path, false, fill)
+}
+
+/// [`write_atomic`], the file synced to the disk (fsync) before the rename.
+pub fn write_atomic_synced<F>(path: &Path, fill: F) -> Result<(), FormatError>
+where
+    F: FnOnce(&mut (dyn Write + Send)) -> Result<(), FormatError>,
+{
+    write_atomic_with(path, true, fill)
+}
+
+fn write_atomic_with<F>(path: &Path, durable: bool, fill: F) -> Result<(), FormatError>
+where
+    F: FnOnce(&mut (dyn Write + Send)) -> Result<(), FormatError>,
 {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -29,8 +50,10 @@ where
     let file = w
         .into_inner()
         .map_err(|e| FormatError::io(path, "cannot write", e.into_error()))?;
-    file.sync_all()
-        .map_err(|e| FormatError::io(path, "cannot write", e))?;
+    if durable {
+        file.sync_all()
+            .map_err(|e| FormatError::io(path, "cannot write", e))?;
+    }
     // The temporary file is created private (0600); an output gets ordinary permissions
     // (0644 before the umask-free rename), or those of the file it replaces.
     #[cfg(unix)]
@@ -52,7 +75,7 @@ where
 /// [`write_atomic`] after [`ensure_not_input`]`(path, inputs)`.
 pub fn write_atomic_guarded<F>(path: &Path, inputs: &[&Path], fill: F) -> Result<(), FormatError>
 where
-    F: FnOnce(&mut dyn Write) -> Result<(), FormatError>,
+    F: FnOnce(&mut (dyn Write + Send)) -> Result<(), FormatError>,
 {
     ensure_not_input(path, inputs)?;
     write_atomic(path, fill)

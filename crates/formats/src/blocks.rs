@@ -18,14 +18,13 @@ fn wave_blocks() -> usize {
 
 /// Writes rows `0..n_rows` to `w`: `format(rows, buffer)` appends the text of a block of
 /// consecutive rows to an empty buffer. Returns the first write error.
-pub fn write_blocks<F>(w: &mut dyn Write, n_rows: usize, format: F) -> std::io::Result<()>
+pub fn write_blocks<F>(w: &mut (dyn Write + Send), n_rows: usize, format: F) -> std::io::Result<()>
 where
     F: Fn(Range<usize>, &mut String) + Sync,
 {
     let per_wave = wave_blocks();
-    let mut bufs: Vec<String> = vec![String::new(); per_wave];
-    let mut start = 0;
-    while start < n_rows {
+    let wave_rows = per_wave * BLOCK_ROWS;
+    let fill = |bufs: &mut Vec<String>, start: usize| {
         bufs.par_iter_mut().enumerate().for_each(|(j, b)| {
             b.clear();
             let a = start + j * BLOCK_ROWS;
@@ -33,10 +32,30 @@ where
                 format(a..(a + BLOCK_ROWS).min(n_rows), b);
             }
         });
-        for b in &bufs {
-            w.write_all(b.as_bytes())?;
-        }
-        start += per_wave * BLOCK_ROWS;
+    };
+    // two sets of buffers: one wave is written while the next is formatted
+    let mut ready: Vec<String> = vec![String::new(); per_wave];
+    let mut next: Vec<String> = vec![String::new(); per_wave];
+    fill(&mut ready, 0);
+    let mut start = 0;
+    while start < n_rows {
+        let more = start + wave_rows < n_rows;
+        let (written, ()) = rayon::join(
+            || -> std::io::Result<()> {
+                for b in &ready {
+                    w.write_all(b.as_bytes())?;
+                }
+                Ok(())
+            },
+            || {
+                if more {
+                    fill(&mut next, start + wave_rows);
+                }
+            },
+        );
+        written?;
+        std::mem::swap(&mut ready, &mut next);
+        start += wave_rows;
     }
     Ok(())
 }

@@ -13,7 +13,8 @@
 //! gap, time rebuilt from frame number and rate); tables in a column-major [`Table`]; a C3D
 //! file in a [`C3dTrial`] (markers, descriptions, residuals, scaled analog channels,
 //! [`ForcePlatform`]s). Every writer goes through [`write_atomic`] (temporary file in the
-//! target directory, then rename); [`ensure_not_input`] lets callers refuse to overwrite an
+//! target directory, then rename; not forced to the disk — [`write_atomic_synced`] is);
+//! [`ensure_not_input`] lets callers refuse to overwrite an
 //! input. Every error is a [`FormatError`] naming the file and the line (text) or byte
 //! offset / parameter (C3D). The file-level details are in `docs/FORMATS.md`.
 //!
@@ -68,7 +69,7 @@ mod table;
 pub mod trc;
 mod trial;
 
-pub use atomic::{ensure_not_input, write_atomic, write_atomic_guarded};
+pub use atomic::{ensure_not_input, write_atomic, write_atomic_guarded, write_atomic_synced};
 pub use c3d::{C3dTrial, ForcePlatform, PlatformData, PlatformOptions};
 pub use error::FormatError;
 pub use table::Table;

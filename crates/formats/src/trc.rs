@@ -325,7 +325,7 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
 }
 
 /// The data rows, formatted in parallel blocks ([`crate::blocks`]).
-fn write_rows(w: &mut dyn std::io::Write, trial: &MarkerTrial) -> std::io::Result<()> {
+fn write_rows(w: &mut (dyn std::io::Write + Send), trial: &MarkerTrial) -> std::io::Result<()> {
     let m = trial.labels.len();
     crate::blocks::write_blocks(w, trial.n_frames, |rows, b| {
         use std::fmt::Write as _;

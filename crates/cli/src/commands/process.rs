@@ -470,7 +470,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         Ok((files, t.elapsed().as_secs_f64()))
     };
     // One thread per output: the formatting inside runs on the rayon pool, while a thread
-    // that waits for its file to reach the disk (fsync before the rename) blocks no worker.
+    // that waits for its file to be written blocks no worker.
     let (trc, frames, corr, base, plots, frames_json) = std::thread::scope(|sc| {
         // the per-frame columns of report.json, serialized beside the tables
         let frames_json = sc.spawn(|| cli::report::frames_columns(&outcome));
