@@ -259,7 +259,12 @@ pub fn load_trial(
     forces: Option<&Path>,
     assign_nearest: Option<&[usize]>,
 ) -> anyhow::Result<LoadedTrial> {
-    let mf = read_markers(markers)?;
+    // the marker and the force files read side by side (a marker error is reported first)
+    let (mf, forces_read) = rayon::join(
+        || read_markers(markers),
+        || forces.map(|p| read_forces(model, p)),
+    );
+    let mf = mf?;
     let trial = &mf.trial;
     let positions = map_markers(model, trial, markers)?;
     let mut notes = Vec::new();
@@ -274,7 +279,10 @@ pub fn load_trial(
     }
     let marker_time: Vec<f64> = (0..trial.n_frames).map(|k| trial.time(k)).collect();
     let (series, forces_source) = match (forces, &mf.platforms) {
-        (Some(p), _) => (read_forces(model, p)?, p.display().to_string()),
+        (Some(p), _) => match forces_read {
+            Some(r) => (r?, p.display().to_string()),
+            None => (read_forces(model, p)?, p.display().to_string()),
+        },
         (None, Some(t)) if assign_nearest.is_some() => {
             let src = format!(
                 "{} (force platforms, assigned to the nearest body)",
