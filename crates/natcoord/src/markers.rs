@@ -12,6 +12,24 @@ pub struct MarkerMap {
     pub per_body: Vec<Vec<(usize, [f64; 4])>>,
     /// Σ_k n_k n_kᵀ per body (the 4×4 factor of the marker metric W_b = N_b ⊗ I₃).
     pub normal: Vec<Matrix4<f64>>,
+    /// Per body, the Cholesky factor of `normal` when every marker of the body is seen and
+    /// the linear fit is well conditioned: the same test and factor as a frame would compute,
+    /// done once (the Gram matrix depends on which markers are seen, not where they are).
+    full_fit: Vec<Option<nalgebra::Cholesky<f64, nalgebra::U4>>>,
+}
+
+/// The linear fit's test (≥ 4 markers, eigenvalue ratio above 1e-8, scale-free) and its
+/// Cholesky factor, for the Gram matrix `a` of `count` markers.
+fn linear_factor(a: &Matrix4<f64>, count: usize) -> Option<nalgebra::Cholesky<f64, nalgebra::U4>> {
+    let eig = a.symmetric_eigenvalues();
+    let (mn, mx) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
+        (lo.min(e), hi.max(e))
+    });
+    if count >= 4 && mn > 1e-8 * mx {
+        a.cholesky()
+    } else {
+        None
+    }
 }
 
 /// How the measured coordinates of one body were obtained in a frame.
@@ -39,7 +57,7 @@ impl MarkerMap {
                 per_body[*b].push((m, body::shape(c)));
             }
         }
-        let normal = per_body
+        let normal: Vec<Matrix4<f64>> = per_body
             .iter()
             .map(|list| {
                 let mut a = Matrix4::zeros();
@@ -50,7 +68,16 @@ impl MarkerMap {
                 a
             })
             .collect();
-        MarkerMap { per_body, normal }
+        let full_fit = normal
+            .iter()
+            .zip(&per_body)
+            .map(|(a, list)| linear_factor(a, list.len()))
+            .collect();
+        MarkerMap {
+            per_body,
+            normal,
+            full_fit,
+        }
     }
 
     /// Measured coordinates q_m of one frame from marker positions (model marker order,
@@ -81,22 +108,22 @@ impl MarkerMap {
                     rhs[d] += nv * p[d];
                 }
             }
-            // Well-conditioned linear fit?  (eigenvalue ratio, scale-free)
-            let eig = a.symmetric_eigenvalues();
-            let (mn, mx) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &e| {
-                (lo.min(e), hi.max(e))
-            });
-            if count >= 4 && mn > 1e-8 * mx {
-                if let Some(ch) = a.cholesky() {
-                    for (d, r) in rhs.iter().enumerate() {
-                        let x = ch.solve(r);
-                        for blk in 0..4 {
-                            qb[3 * blk + d] = x[blk];
-                        }
+            // Well-conditioned linear fit?  (eigenvalue ratio, scale-free; with every marker
+            // seen, the factor of `normal` computed once)
+            let factor = if count == list.len() {
+                self.full_fit[b].clone()
+            } else {
+                linear_factor(&a, count)
+            };
+            if let Some(ch) = factor {
+                for (d, r) in rhs.iter().enumerate() {
+                    let x = ch.solve(r);
+                    for blk in 0..4 {
+                        qb[3 * blk + d] = x[blk];
                     }
-                    fits[b] = BodyFit::Linear;
-                    continue;
                 }
+                fits[b] = BodyFit::Linear;
+                continue;
             }
             if count >= 3 && rigid_fit(model, b, list, markers, qb) {
                 fits[b] = BodyFit::Rigid;
