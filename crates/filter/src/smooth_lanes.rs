@@ -452,6 +452,8 @@ pub(crate) struct GainTable<const D: usize> {
 }
 
 impl<const D: usize> GainTable<D> {
+    /// One table, one λ (the reference for [`gain_tables`]).
+    #[cfg(test)]
     pub(crate) fn new(n: usize, h: f64, lambda: f64) -> GainTable<D> {
         GainTable::build(n, h, lambda, false)
     }
@@ -462,9 +464,14 @@ impl<const D: usize> GainTable<D> {
     }
 
     fn build(n: usize, h: f64, lambda: f64, keep: bool) -> GainTable<D> {
-        let (f, q) = model::<D>(h, lambda);
-        let (_, mut p) = prior::<D>();
-        let mut t = GainTable {
+        let mut t = GainTable::empty(n);
+        let (_, p) = prior::<D>();
+        t.run(n, h, lambda, keep, 0, (p, None, 0.0, 1.0));
+        t
+    }
+
+    fn empty(n: usize) -> GainTable<D> {
+        GainTable {
             g: Vec::new(),
             s: Vec::new(),
             onset: n,
@@ -473,10 +480,25 @@ impl<const D: usize> GainTable<D> {
             logs_at: Vec::with_capacity(n / PRUNE_CHECK + 1),
             logs_end: 0.0,
             cov: Vec::new(),
-        };
-        let (mut sum_logs, mut prod_s) = (0.0f64, 1.0f64);
-        let mut last_pp: Option<M<D>> = None;
-        for k in 0..n {
+        }
+    }
+
+    /// The recursion from step `k0` on, in the state before that step: (the filtered
+    /// covariance of step k0 − 1, the predicted covariance of the last steady-state test,
+    /// Σ ln S, the running product of S); then the final fold.
+    fn run(
+        &mut self,
+        n: usize,
+        h: f64,
+        lambda: f64,
+        keep: bool,
+        k0: usize,
+        state: (M<D>, Option<M<D>>, f64, f64),
+    ) {
+        let t = self;
+        let (f, q) = model::<D>(h, lambda);
+        let (mut p, mut last_pp, mut sum_logs, mut prod_s) = state;
+        for k in k0..n {
             if t.onset == n {
                 if k > 0 {
                     p = propagate(&f, &p, &q);
@@ -536,8 +558,172 @@ impl<const D: usize> GainTable<D> {
         }
         log_product_flush(&mut prod_s, &mut sum_logs);
         t.logs_end = sum_logs;
-        t
     }
+}
+
+/// [`GainTable::new`] for up to [`LANES`] values of λ at once: the covariance recursions run
+/// in SIMD lanes (the operations of [`GainTable::build`], element-wise across lanes, so the
+/// tables are the same bit for bit), each lane's bookkeeping (gains, steady-state test,
+/// Σ ln S) per lane, until every lane is steady or the signal ends.
+pub(crate) fn gain_tables<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec<GainTable<D>> {
+    #[cfg(target_arch = "x86_64")]
+    if avx2_available() {
+        #[allow(unsafe_code)]
+        // SAFETY: `gain_tables_avx2` only requires the CPU feature AVX2, which
+        // `avx2_available` has just detected at run time. Its body is safe Rust.
+        unsafe {
+            return gain_tables_avx2::<D>(n, h, lambdas);
+        }
+    }
+    gain_tables_generic::<D>(n, h, lambdas)
+}
+
+/// [`gain_tables_generic`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn gain_tables_avx2<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec<GainTable<D>> {
+    gain_tables_generic::<D>(n, h, lambdas)
+}
+
+#[inline(always)]
+fn gain_tables_generic<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec<GainTable<D>> {
+    let k_used = lambdas.len();
+    assert!((1..=LANES).contains(&k_used), "1 to {LANES} tables at once");
+    let lam: [f64; LANES] = std::array::from_fn(|l| lambdas[l.min(k_used - 1)]);
+    let (f, _) = model::<D>(h, lam[0]);
+    let mut q: ML<D> = [[[0.0; LANES]; D]; D];
+    for (l, &la) in lam.iter().enumerate() {
+        let (_, ql) = model::<D>(h, la);
+        for i in 0..D {
+            for j in 0..D {
+                q[i][j][l] = ql[i][j];
+            }
+        }
+    }
+    let (_, p0) = prior::<D>();
+    let mut p: ML<D> = [[[0.0; LANES]; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            p[i][j] = [p0[i][j]; LANES];
+        }
+    }
+    let mut tables: Vec<GainTable<D>> = (0..LANES).map(|_| GainTable::empty(n)).collect();
+    let mut sum_logs = [0.0f64; LANES];
+    let mut prod_s = [1.0f64; LANES];
+    let mut last_pp: ML<D> = [[[0.0; LANES]; D]; D];
+    let mut have_last = false;
+    let mut done = [false; LANES]; // steady and folded: nothing left to record
+    for l in k_used..LANES {
+        done[l] = true;
+    }
+    let mut resumed = [false; LANES]; // lanes completed by the scalar recursion
+    for k in 0..n {
+        if done.iter().all(|&d| d) {
+            break;
+        }
+        let active: [bool; LANES] = std::array::from_fn(|l| l < k_used && tables[l].onset == n);
+        if active.iter().filter(|&&a| a).count() <= 2 {
+            // one or two transients left (the smallest λ run longest): the rest of each lane
+            // in the scalar recursion, from this step's state, rather than 8-wide vectors
+            for l in 0..LANES {
+                if done[l] {
+                    continue;
+                }
+                let pl = lane_matrix(&p, l);
+                let last = have_last.then(|| lane_matrix(&last_pp, l));
+                tables[l].run(n, h, lam[l], false, k, (pl, last, sum_logs[l], prod_s[l]));
+                resumed[l] = true;
+            }
+            break;
+        }
+        {
+            if k > 0 {
+                p = propagate_lanes(&f, &p, &q);
+            }
+            let pp_now = p;
+            let mut sv = [0.0; LANES];
+            for l in 0..LANES {
+                sv[l] = p[0][0][l] + 1.0;
+            }
+            let mut g = [[0.0; LANES]; D];
+            for i in 0..D {
+                for l in 0..LANES {
+                    g[i][l] = p[i][0][l] / sv[l];
+                }
+            }
+            let row0 = p[0];
+            for i in 0..D {
+                for j in i..D {
+                    for l in 0..LANES {
+                        let a = p[i][j][l] - g[i][l] * row0[j][l];
+                        p[i][j][l] = a;
+                        p[j][i][l] = a;
+                    }
+                }
+            }
+            let seen = k;
+            let mut steady_now = [false; LANES];
+            if seen % STEADY_CHECK == 0 {
+                if have_last {
+                    let mut scale = [0.0f64; LANES];
+                    let mut diff = [0.0f64; LANES];
+                    for i in 0..D {
+                        for j in 0..D {
+                            for l in 0..LANES {
+                                scale[l] = scale[l].max(pp_now[i][j][l].abs());
+                                diff[l] = diff[l].max((pp_now[i][j][l] - last_pp[i][j][l]).abs());
+                            }
+                        }
+                    }
+                    for l in 0..LANES {
+                        steady_now[l] = seen > 2 * D && diff[l] <= 1e-13 * scale[l];
+                    }
+                }
+                last_pp = pp_now;
+                have_last = true;
+            }
+            for l in 0..LANES {
+                if !active[l] {
+                    continue;
+                }
+                let t = &mut tables[l];
+                let gl: [f64; D] = std::array::from_fn(|i| g[i][l]);
+                if steady_now[l] {
+                    t.onset = k;
+                    t.g_st = gl;
+                    t.s_st = sv[l];
+                } else {
+                    t.g.push(gl);
+                    t.s.push(sv[l]);
+                    if k >= D {
+                        log_product_push(&mut prod_s[l], &mut sum_logs[l], sv[l]);
+                    }
+                }
+            }
+        }
+        for l in 0..LANES {
+            if done[l] {
+                continue;
+            }
+            let t = &mut tables[l];
+            if k % PRUNE_CHECK == PRUNE_CHECK - 1 {
+                log_product_flush(&mut prod_s[l], &mut sum_logs[l]);
+                t.logs_at.push(sum_logs[l]);
+            }
+            if t.onset < n && prod_s[l] == 1.0 {
+                t.logs_at.resize(n / PRUNE_CHECK, sum_logs[l]);
+                done[l] = true;
+            }
+        }
+    }
+    for l in 0..LANES {
+        if !resumed[l] {
+            log_product_flush(&mut prod_s[l], &mut sum_logs[l]);
+            tables[l].logs_end = sum_logs[l];
+        }
+    }
+    tables.truncate(k_used);
+    tables
 }
 
 /// The data-independent half of the final smoothing pass (forward filter with its moments,
@@ -886,12 +1072,12 @@ fn grid_lanes<const D: usize>(
 /// The [`GainTable`]s of the grid points of the search (index i: log₁₀ λ = lo + (hi − lo)
 /// i / GRID_STEPS) for signals of `n` samples without a missing one.
 fn grid_tables<const D: usize>(n: usize, h: f64, lo: f64, hi: f64) -> Vec<GainTable<D>> {
-    (0..=GRID_STEPS)
-        .into_par_iter()
-        .map(|i| {
-            let ll = lo + (hi - lo) * i as f64 / GRID_STEPS as f64;
-            GainTable::new(n, h, 10f64.powf(ll))
-        })
+    let lambdas: Vec<f64> = (0..=GRID_STEPS)
+        .map(|i| 10f64.powf(lo + (hi - lo) * i as f64 / GRID_STEPS as f64))
+        .collect();
+    lambdas
+        .par_chunks(LANES)
+        .flat_map_iter(|c| gain_tables::<D>(n, h, c))
         .collect()
 }
 
@@ -932,12 +1118,17 @@ fn brent_lanes<const D: usize>(
         }
         let v = if complete {
             // no missing sample: one gain table per distinct λ of this step
-            let mut tables: Vec<(f64, GainTable<D>)> = Vec::with_capacity(LANES);
+            let mut distinct: Vec<f64> = Vec::with_capacity(LANES);
             for &lam in &lambda {
-                if !tables.iter().any(|t| t.0 == lam) {
-                    tables.push((lam, GainTable::new(y.len(), h, lam)));
+                if !distinct.contains(&lam) {
+                    distinct.push(lam);
                 }
             }
+            let tables: Vec<(f64, GainTable<D>)> = distinct
+                .iter()
+                .copied()
+                .zip(gain_tables::<D>(y.len(), h, &distinct))
+                .collect();
             let pick = |l: usize| {
                 let t = tables.iter().find(|t| t.0 == lambda[l]);
                 &t.expect("a table for every λ of the step").1
@@ -1211,6 +1402,28 @@ mod tests {
             for (i, s) in refs.iter().enumerate() {
                 let one = smooth_spline(s, 0.01, &st);
                 assert_same(&many[i], &one, &format!("order {order}, signal {i}"));
+            }
+        }
+    }
+
+    #[test]
+    fn tables_built_in_lanes_equal_tables_built_one_at_a_time() {
+        // λ from no steady state in the signal to an immediate one, some repeated, 1 to 8 at once
+        let lambdas = [1e-4, 1e3, 1e9, 1e12, 1e12, 1e20, 3.7e7, 1e40];
+        for n in [40, 700, 3000] {
+            for k in [1, 3, 8] {
+                let many = gain_tables::<5>(n, 0.01, &lambdas[..k]);
+                for (l, t) in many.iter().enumerate() {
+                    let one = GainTable::<5>::new(n, 0.01, lambdas[l]);
+                    let what = format!("n {n}, λ {}", lambdas[l]);
+                    assert_eq!(t.onset, one.onset, "{what}: onset");
+                    assert_eq!(t.g, one.g, "{what}: gains");
+                    assert_eq!(t.s, one.s, "{what}: S");
+                    assert_eq!(t.g_st, one.g_st, "{what}: steady gain");
+                    assert_eq!(t.s_st.to_bits(), one.s_st.to_bits(), "{what}: steady S");
+                    assert_eq!(t.logs_at, one.logs_at, "{what}: Σ ln S at the tests");
+                    assert_eq!(t.logs_end.to_bits(), one.logs_end.to_bits(), "{what}");
+                }
             }
         }
     }
