@@ -108,12 +108,14 @@ mod tests {
     }
 }
 
-/// [`lu_factor_scaled`] for a fixed size N (row-major `[[f64; N]; N]`): the same operations
-/// in the same order, so the same factors bit for bit, with the loop bounds known to the
-/// compiler (the 12 × 12 blocks of the tree elimination).
+/// [`lu_factor_scaled`] for a fixed size N (row-major `[[f64; N]; N]`, the 12 × 12 blocks of
+/// the tree elimination), the loop bounds known to the compiler; also returns the
+/// reciprocals of the pivots, so that [`lu_solve_fixed`] multiplies instead of dividing
+/// (a division is on the critical path of every row of the back substitution).
 pub fn lu_factor_scaled_fixed<const N: usize>(
     a: &mut [[f64; N]; N],
     piv: &mut [usize; N],
+    inv_diag: &mut [f64; N],
     tol: f64,
     scale: f64,
 ) -> bool {
@@ -139,8 +141,10 @@ pub fn lu_factor_scaled_fixed<const N: usize>(
             a.swap(k, p);
         }
         let d = 1.0 / a[k][k];
-        let krow = a[k];
-        for row in a.iter_mut().skip(k + 1) {
+        inv_diag[k] = d;
+        let (top, bottom) = a.split_at_mut(k + 1);
+        let krow = &top[k];
+        for row in bottom.iter_mut() {
             let f = row[k] * d;
             if f != 0.0 {
                 row[k] = f;
@@ -155,8 +159,13 @@ pub fn lu_factor_scaled_fixed<const N: usize>(
     true
 }
 
-/// [`lu_solve`] for the factors of [`lu_factor_scaled_fixed`].
-pub fn lu_solve_fixed<const N: usize>(a: &[[f64; N]; N], piv: &[usize; N], b: &mut [f64; N]) {
+/// Solves with the factors of [`lu_factor_scaled_fixed`].
+pub fn lu_solve_fixed<const N: usize>(
+    a: &[[f64; N]; N],
+    piv: &[usize; N],
+    inv_diag: &[f64; N],
+    b: &mut [f64; N],
+) {
     for k in 0..N {
         b.swap(k, piv[k]);
     }
@@ -172,6 +181,6 @@ pub fn lu_solve_fixed<const N: usize>(a: &[[f64; N]; N], piv: &[usize; N], b: &m
         for c in r + 1..N {
             s -= a[r][c] * b[c];
         }
-        b[r] = s / a[r][r];
+        b[r] = s * inv_diag[r];
     }
 }

@@ -383,10 +383,11 @@ impl TreePlan {
                 }
             }
             let mut p = [0usize; NB];
-            if !dense::lu_factor_scaled_fixed(&mut a, &mut p, tol, scale) {
+            let mut inv = [0.0f64; NB];
+            if !dense::lu_factor_scaled_fixed(&mut a, &mut p, &mut inv, tol, scale) {
                 return false;
             }
-            dense::lu_solve_fixed(&a, &p, &mut r);
+            dense::lu_solve_fixed(&a, &p, &inv, &mut r);
             for (j, &k) in self.own[b].iter().enumerate() {
                 x[k] = r[j];
             }
