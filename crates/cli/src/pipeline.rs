@@ -762,7 +762,7 @@ fn corrected_chain(
         }
         Sequence::ProjectThenSmooth => {
             let q;
-            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, measured)?;
             lap("ik_projection", &mut timings);
             let (mut k, info) = smooth_all(&q, n, dt, rate_hz, &settings.smoother, names)?;
             lap("smoothing_consistent", &mut timings);
@@ -777,7 +777,7 @@ fn corrected_chain(
         }
         Sequence::Driven => {
             let q;
-            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, measured)?;
             lap("ik_projection", &mut timings);
             let Smoother::Spline(spline) = &settings.smoother else {
                 return Err(PipelineError::Settings(
@@ -811,7 +811,7 @@ fn corrected_chain(
         }
         Sequence::JointAngles => {
             let q;
-            (q, ik_reports) = inverse_kinematics(model_used, settings, &measured)?;
+            (q, ik_reports) = inverse_kinematics(model_used, settings, measured)?;
             lap("ik_projection", &mut timings);
             let chain = synth::ChainKinematics::new(model)
                 .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;

@@ -84,6 +84,16 @@
 //! `(−x₊₂ + 8x₊₁ − 8x₋₁ + x₋₂)/12h`, `(−x₊₂ + 16x₊₁ − 30x₀ + 16x₋₁ − x₋₂)/12h²` with
 //! fourth-order one-sided ends; and Savitzky–Golay derivatives. See [`diff`].
 //!
+//! # Smoothing splines ([`smooth_spline`], [`smooth_splines`])
+//!
+//! The spline of degree 2m − 1 minimising Σ (y − f)² + (r/q) ∫ (f⁽ᵐ⁾)² as a Kalman /
+//! Rauch–Tung–Striebel smoother of an m-fold integrated white noise, λ = q/r chosen per
+//! signal by maximum likelihood (see [`smooth`]). [`smooth_splines`] gives the same results
+//! for many signals, bit for bit, faster: the searches of 8 signals run in lockstep, one SIMD
+//! lane each, and the data-independent half of a pass — the covariance recursion, gains
+//! `g_k = P_k e₀ / S_k`, `S_k = e₀ᵀ P_k e₀ + 1` and Σ ln S_k, which depend on λ and the number
+//! of samples only — is computed once per λ and shared (see [`smooth_lanes`]).
+//!
 //! # Example
 //!
 //! ```

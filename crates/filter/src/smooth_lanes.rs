@@ -5,7 +5,7 @@
 //!
 //! Every lane performs exactly the operations of the one-signal filter, in the same order
 //! (element-wise across lanes, no fused multiply-add), and its search takes the same grid
-//! points and Brent steps ([`Brent`] driven point by point): [`smooth_splines`] returns
+//! points and Brent steps (its Brent search driven point by point): [`smooth_splines`] returns
 //! what [`smooth_spline`](crate::smooth_spline) returns for each signal, bit for bit. Lanes
 //! whose pass was pruned or whose search has converged are masked out; the covariance work
 //! of a step is skipped once every remaining lane is in the steady state.

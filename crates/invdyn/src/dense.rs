@@ -77,37 +77,6 @@ pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn solves_a_known_system() {
-        // A = [[0, 2, 1], [1, 1, 0], [3, 0, 1]], x = (1, -2, 3) → b = A x
-        let a0 = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
-        let x = [1.0, -2.0, 3.0];
-        let mut b: Vec<f64> = (0..3)
-            .map(|r| (0..3).map(|c| a0[r * 3 + c] * x[c]).sum())
-            .collect();
-        let mut a = a0;
-        let mut piv = [0; 3];
-        assert!(lu_factor(&mut a, 3, &mut piv, 1e-14));
-        lu_solve(&a, 3, &piv, &mut b);
-        for (u, v) in b.iter().zip(x) {
-            assert!((u - v).abs() < 1e-14);
-        }
-    }
-
-    #[test]
-    fn detects_singular() {
-        let mut a = [1.0, 2.0, 2.0, 4.0];
-        let mut piv = [0; 2];
-        assert!(!lu_factor(&mut a, 2, &mut piv, 1e-12));
-        let mut nan = [1.0, f64::NAN, 2.0, 4.0];
-        assert!(!lu_factor(&mut nan, 2, &mut piv, 1e-12));
-    }
-}
-
 /// [`lu_factor_scaled`] for a fixed size N (row-major `[[f64; N]; N]`, the 12 × 12 blocks of
 /// the tree elimination), the loop bounds known to the compiler; also returns the
 /// reciprocals of the pivots, so that [`lu_solve_fixed`] multiplies instead of dividing
@@ -182,5 +151,36 @@ pub fn lu_solve_fixed<const N: usize>(
             s -= a[r][c] * b[c];
         }
         b[r] = s * inv_diag[r];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_known_system() {
+        // A = [[0, 2, 1], [1, 1, 0], [3, 0, 1]], x = (1, -2, 3) → b = A x
+        let a0 = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
+        let x = [1.0, -2.0, 3.0];
+        let mut b: Vec<f64> = (0..3)
+            .map(|r| (0..3).map(|c| a0[r * 3 + c] * x[c]).sum())
+            .collect();
+        let mut a = a0;
+        let mut piv = [0; 3];
+        assert!(lu_factor(&mut a, 3, &mut piv, 1e-14));
+        lu_solve(&a, 3, &piv, &mut b);
+        for (u, v) in b.iter().zip(x) {
+            assert!((u - v).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn detects_singular() {
+        let mut a = [1.0, 2.0, 2.0, 4.0];
+        let mut piv = [0; 2];
+        assert!(!lu_factor(&mut a, 2, &mut piv, 1e-12));
+        let mut nan = [1.0, f64::NAN, 2.0, 4.0];
+        assert!(!lu_factor(&mut nan, 2, &mut piv, 1e-12));
     }
 }

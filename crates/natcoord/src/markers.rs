@@ -111,7 +111,7 @@ impl MarkerMap {
             // Well-conditioned linear fit?  (eigenvalue ratio, scale-free; with every marker
             // seen, the factor of `normal` computed once)
             let factor = if count == list.len() {
-                self.full_fit[b].clone()
+                self.full_fit[b]
             } else {
                 linear_factor(&a, count)
             };
