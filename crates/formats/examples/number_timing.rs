@@ -47,6 +47,27 @@ fn variants(values: &[f64]) {
         "zmij + push_str: {:.1} ns",
         t0.elapsed().as_secs_f64() * 1e9 / values.len() as f64
     );
+    // row buffer: numbers copied byte by byte into a stack row, one push_str per row
+    let t0 = std::time::Instant::now();
+    let mut s = String::with_capacity(values.len() * 25);
+    for row in values.chunks(145) {
+        let mut local = [0u8; 145 * 26];
+        let mut len = 0;
+        for v in row {
+            let t = b.format_finite(*v).as_bytes();
+            for (d, c) in local[len..len + t.len()].iter_mut().zip(t) {
+                *d = *c;
+            }
+            len += t.len();
+            local[len] = b',';
+            len += 1;
+        }
+        s.push_str(std::str::from_utf8(&local[..len]).unwrap_or(""));
+    }
+    println!(
+        "zmij + row buffer: {:.1} ns",
+        t0.elapsed().as_secs_f64() * 1e9 / values.len() as f64
+    );
     let t0 = std::time::Instant::now();
     let mut n = 0usize;
     for v in values {
