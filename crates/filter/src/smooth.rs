@@ -253,6 +253,41 @@ pub(crate) const PRUNE_CHECK: usize = 64;
 /// Steps between two tests for the steady state of the Riccati recursion.
 pub(crate) const STEADY_CHECK: usize = 8;
 
+/// The measurement update of the covariance (observation of x₀ with unit variance): the
+/// innovation variance S = P₀₀ + 1, the gain g = P e₀ / S, and P ← P − g P₀ᵀ, formed in
+/// the upper triangle and mirrored (kept symmetric). Returns (g, S).
+#[inline(always)]
+pub(crate) fn update_covariance<const D: usize>(p: &mut M<D>) -> ([f64; D], f64) {
+    let sv = p[0][0] + 1.0;
+    let mut g = [0.0; D];
+    for i in 0..D {
+        g[i] = p[i][0] / sv;
+    }
+    let row0 = p[0];
+    for i in 0..D {
+        for j in i..D {
+            let a = p[i][j] - g[i] * row0[j];
+            p[i][j] = a;
+            p[j][i] = a;
+        }
+    }
+    (g, sv)
+}
+
+/// The steady-state test of the Riccati recursion, made every [`STEADY_CHECK`] steps: after
+/// the first 2D samples, the predicted covariance `now` differs from `prev` (that of the
+/// last test) by at most 1e-13 of its largest entry.
+#[inline(always)]
+pub(crate) fn steady_reached<const D: usize>(seen: usize, now: &M<D>, prev: &M<D>) -> bool {
+    let scale = now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = now
+        .iter()
+        .flatten()
+        .zip(prev.iter().flatten())
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    seen > 2 * D && diff <= 1e-13 * scale
+}
+
 /// Adds ln `s` (s ≥ 1, an innovation variance) to the running sum of logarithms held as
 /// `sum + ln prod`: one multiplication per step instead of a logarithm, which is most of a
 /// lane's work in the filter's transient ([`crate::smooth_lanes`]). The product is folded
@@ -351,32 +386,16 @@ fn kalman<const D: usize>(
                 }
             } else {
                 let pp_now = p;
-                sv = p[0][0] + 1.0;
-                let mut g = [0.0; D];
+                let g;
+                (g, sv) = update_covariance(&mut p);
                 for i in 0..D {
-                    g[i] = p[i][0] / sv;
                     x[i] += g[i] * e;
-                }
-                // P ← P − g P₀ᵀ, formed in the upper triangle and mirrored (kept symmetric)
-                let row0 = p[0];
-                for i in 0..D {
-                    for j in i..D {
-                        let a = p[i][j] - g[i] * row0[j];
-                        p[i][j] = a;
-                        p[j][i] = a;
-                    }
                 }
                 // Steady-state test every STEADY_CHECK steps against the predicted covariance
                 // of the last test (a change ≤ 1e-13 of the scale over that many steps).
                 if seen % STEADY_CHECK == 0 {
                     if let Some(prev) = last_pp {
-                        let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-                        let diff = pp_now
-                            .iter()
-                            .flatten()
-                            .zip(prev.iter().flatten())
-                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                        if seen > 2 * D && diff <= 1e-13 * scale {
+                        if steady_reached(seen, &pp_now, &prev) {
                             steady = Some((pp_now, g, sv, p));
                         }
                     }

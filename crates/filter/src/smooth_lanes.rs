@@ -12,8 +12,8 @@
 
 use crate::smooth::{
     finish, inverse, log_product_flush, log_product_push, mat_mul, model, normalise, prior,
-    propagate, smoothed_from, transpose, trivial, Brent, Smoothed, SplineSettings, Trivial,
-    GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    propagate, smoothed_from, steady_reached, transpose, trivial, update_covariance, Brent,
+    Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
 
@@ -52,6 +52,74 @@ fn propagate_lanes<const D: usize>(f: &M<D>, p: &ML<D>, q: &ML<D>) -> ML<D> {
         }
     }
     b
+}
+
+/// F (the same for every λ) and Q per lane for the values of λ `lambda`, and the diffuse prior
+/// in every lane ([`crate::smooth`]'s `model` and `prior`).
+#[inline(always)]
+fn lane_model<const D: usize>(
+    h: f64,
+    lambda: &[f64; LANES],
+) -> (M<D>, ML<D>, [[f64; LANES]; D], ML<D>) {
+    let (f, _) = model::<D>(h, lambda[0]);
+    let mut q: ML<D> = [[[0.0; LANES]; D]; D];
+    for (l, &lam) in lambda.iter().enumerate() {
+        let (_, ql) = model::<D>(h, lam);
+        for i in 0..D {
+            for j in 0..D {
+                q[i][j][l] = ql[i][j];
+            }
+        }
+    }
+    let (x0, p0) = prior::<D>();
+    let mut x = [[0.0; LANES]; D];
+    let mut p: ML<D> = [[[0.0; LANES]; D]; D];
+    for i in 0..D {
+        x[i] = [x0[i]; LANES];
+        for j in 0..D {
+            p[i][j] = [p0[i][j]; LANES];
+        }
+    }
+    (f, q, x, p)
+}
+
+/// x_k|k−1 = F x_k−1|k−1 in every lane (the one-signal filter's operations, in its order).
+#[inline(always)]
+fn predict_lanes<const D: usize>(f: &M<D>, x: &[[f64; LANES]; D]) -> [[f64; LANES]; D] {
+    let mut xp = [[0.0; LANES]; D];
+    for i in 0..D {
+        for j in i..D {
+            for l in 0..LANES {
+                xp[i][l] += f[i][j] * x[j][l];
+            }
+        }
+    }
+    xp
+}
+
+/// One step of the steady state in every lane: prediction, innovation e = y − x₀, update
+/// with the constant gains `g`, Σ e² into `acc`.
+#[inline(always)]
+fn steady_step_lanes<const D: usize>(
+    f: &M<D>,
+    g: &[[f64; LANES]; D],
+    x: &mut [[f64; LANES]; D],
+    y: &[f64; LANES],
+    acc: &mut [f64; LANES],
+) {
+    let xp = predict_lanes(f, x);
+    let mut e = [0.0; LANES];
+    for l in 0..LANES {
+        e[l] = y[l] - xp[0][l];
+    }
+    for i in 0..D {
+        for l in 0..LANES {
+            x[i][l] = xp[i][l] + g[i][l] * e[l];
+        }
+    }
+    for l in 0..LANES {
+        acc[l] += e[l] * e[l];
+    }
 }
 
 fn lane_matrix<const D: usize>(m: &ML<D>, l: usize) -> M<D> {
@@ -121,25 +189,7 @@ fn kalman_lanes_generic<const D: usize>(
     prune: [f64; LANES],
 ) -> [f64; LANES] {
     let mut out = [f64::INFINITY; LANES];
-    let (f, _) = model::<D>(h, lambda[0]);
-    let mut q: ML<D> = [[[0.0; LANES]; D]; D];
-    for (l, &lam) in lambda.iter().enumerate() {
-        let (_, ql) = model::<D>(h, lam);
-        for i in 0..D {
-            for j in 0..D {
-                q[i][j][l] = ql[i][j];
-            }
-        }
-    }
-    let (x0, p0) = prior::<D>();
-    let mut x = [[0.0; LANES]; D];
-    let mut p: ML<D> = [[[0.0; LANES]; D]; D];
-    for i in 0..D {
-        x[i] = [x0[i]; LANES];
-        for j in 0..D {
-            p[i][j] = [p0[i][j]; LANES];
-        }
-    }
+    let (f, q, mut x, mut p) = lane_model::<D>(h, &lambda);
     let mut sum_e2 = [0.0f64; LANES];
     let mut sum_logs = [0.0f64; LANES];
     let mut prod_s = [1.0f64; LANES];
@@ -214,26 +264,7 @@ fn kalman_lanes_generic<const D: usize>(
                 if !(0..LANES).all(|l| !live[l] || yk[l].is_finite()) {
                     break;
                 }
-                let mut xp = [[0.0; LANES]; D];
-                for i in 0..D {
-                    for j in i..D {
-                        for l in 0..LANES {
-                            xp[i][l] += f[i][j] * xv[j][l];
-                        }
-                    }
-                }
-                let mut e = [0.0; LANES];
-                for l in 0..LANES {
-                    e[l] = yk[l] - xp[0][l];
-                }
-                for i in 0..D {
-                    for l in 0..LANES {
-                        xv[i][l] = xp[i][l] + st_g[i][l] * e[l];
-                    }
-                }
-                for l in 0..LANES {
-                    acc[l] += e[l] * e[l];
-                }
+                steady_step_lanes(&f, &st_g, &mut xv, yk, &mut acc);
                 kk += 1;
             }
             if kk > k {
@@ -254,15 +285,7 @@ fn kalman_lanes_generic<const D: usize>(
         }
         let yk = &y[k];
         if k > 0 {
-            let mut xp = [[0.0; LANES]; D];
-            for i in 0..D {
-                for j in i..D {
-                    for l in 0..LANES {
-                        xp[i][l] += f[i][j] * x[j][l];
-                    }
-                }
-            }
-            x = xp;
+            x = predict_lanes(&f, &x);
             if cov {
                 let pn = propagate_lanes(&f, &p, &q);
                 for i in 0..D {
@@ -354,13 +377,7 @@ fn kalman_lanes_generic<const D: usize>(
                 if let Some(now) = pp_now[l] {
                     // steady-state test (every STEADY_CHECK steps, as the one-signal filter)
                     if let Some(prev) = &last_pp[l] {
-                        let scale = now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-                        let diff = now
-                            .iter()
-                            .flatten()
-                            .zip(prev.iter().flatten())
-                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                        if seen[l] > 2 * D && diff <= 1e-13 * scale {
+                        if steady_reached(seen[l], &now, prev) {
                             steady[l] = true;
                             for i in 0..D {
                                 st_g[i][l] = g_c[i][l];
@@ -504,29 +521,11 @@ impl<const D: usize> GainTable<D> {
                     p = propagate(&f, &p, &q);
                 }
                 let pp_now = p;
-                let sv = p[0][0] + 1.0;
-                let mut g = [0.0; D];
-                for i in 0..D {
-                    g[i] = p[i][0] / sv;
-                }
-                let row0 = p[0];
-                for i in 0..D {
-                    for j in i..D {
-                        let a = p[i][j] - g[i] * row0[j];
-                        p[i][j] = a;
-                        p[j][i] = a;
-                    }
-                }
+                let (g, sv) = update_covariance(&mut p);
                 let seen = k; // no missing sample: k samples seen before this one
                 if seen % STEADY_CHECK == 0 {
                     if let Some(prev) = last_pp {
-                        let scale = pp_now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
-                        let diff = pp_now
-                            .iter()
-                            .flatten()
-                            .zip(prev.iter().flatten())
-                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-                        if seen > 2 * D && diff <= 1e-13 * scale {
+                        if steady_reached(seen, &pp_now, &prev) {
                             t.onset = k;
                             t.g_st = g;
                             t.s_st = sv;
@@ -590,23 +589,7 @@ fn gain_tables_generic<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec
     let k_used = lambdas.len();
     assert!((1..=LANES).contains(&k_used), "1 to {LANES} tables at once");
     let lam: [f64; LANES] = std::array::from_fn(|l| lambdas[l.min(k_used - 1)]);
-    let (f, _) = model::<D>(h, lam[0]);
-    let mut q: ML<D> = [[[0.0; LANES]; D]; D];
-    for (l, &la) in lam.iter().enumerate() {
-        let (_, ql) = model::<D>(h, la);
-        for i in 0..D {
-            for j in 0..D {
-                q[i][j][l] = ql[i][j];
-            }
-        }
-    }
-    let (_, p0) = prior::<D>();
-    let mut p: ML<D> = [[[0.0; LANES]; D]; D];
-    for i in 0..D {
-        for j in 0..D {
-            p[i][j] = [p0[i][j]; LANES];
-        }
-    }
+    let (f, q, _, mut p) = lane_model::<D>(h, &lam);
     let mut tables: Vec<GainTable<D>> = (0..LANES).map(|_| GainTable::empty(n)).collect();
     let mut sum_logs = [0.0f64; LANES];
     let mut prod_s = [1.0f64; LANES];
@@ -933,26 +916,7 @@ fn kalman_tabled_generic<const D: usize>(
             let mut xv = x;
             let mut acc = steady_e2;
             for yk in &y[k..end] {
-                let mut xp = [[0.0; LANES]; D];
-                for i in 0..D {
-                    for j in i..D {
-                        for l in 0..LANES {
-                            xp[i][l] += f[i][j] * xv[j][l];
-                        }
-                    }
-                }
-                let mut e = [0.0; LANES];
-                for l in 0..LANES {
-                    e[l] = yk[l] - xp[0][l];
-                }
-                for i in 0..D {
-                    for l in 0..LANES {
-                        xv[i][l] = xp[i][l] + g_st[i][l] * e[l];
-                    }
-                }
-                for l in 0..LANES {
-                    acc[l] += e[l] * e[l];
-                }
+                steady_step_lanes(&f, &g_st, &mut xv, yk, &mut acc);
             }
             x = xv;
             steady_e2 = acc;
@@ -961,15 +925,7 @@ fn kalman_tabled_generic<const D: usize>(
             continue;
         }
         if k > 0 {
-            let mut xp = [[0.0; LANES]; D];
-            for i in 0..D {
-                for j in i..D {
-                    for l in 0..LANES {
-                        xp[i][l] += f[i][j] * x[j][l];
-                    }
-                }
-            }
-            x = xp;
+            x = predict_lanes(&f, &x);
         }
         let yk = &y[k];
         for l in 0..LANES {
