@@ -132,6 +132,37 @@ fn lane_matrix<const D: usize>(m: &ML<D>, l: usize) -> M<D> {
     out
 }
 
+/// Defines `$name`, which runs `$generic` in an AVX2 build where the CPU has it (chosen at
+/// run time, `$avx`) and otherwise in the baseline build (SSE2 on x86-64). The two builds
+/// give bit-identical results: every operation is element-wise across lanes and nothing is
+/// fused (Rust never contracts `a * b + c`), so only the vector width differs.
+macro_rules! avx2_dispatch {
+    (
+        $(#[$meta:meta])*
+        $vis:vis fn $name:ident / $avx:ident => $generic:ident ($($arg:ident: $ty:ty),* $(,)?) -> $ret:ty
+    ) => {
+        $(#[$meta])*
+        $vis fn $name<const D: usize>($($arg: $ty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if avx2_available() {
+                #[allow(unsafe_code)]
+                // SAFETY: the AVX2 build only requires the CPU feature AVX2, which
+                // `avx2_available` has just detected at run time. Its body is safe Rust.
+                unsafe {
+                    return $avx::<D>($($arg),*);
+                }
+            }
+            $generic::<D>($($arg),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn $avx<const D: usize>($($arg: $ty),*) -> $ret {
+            $generic::<D>($($arg),*)
+        }
+    };
+}
+
 /// Whether the AVX2 build of the lane filter can run here (checked once, cached by std).
 /// Both builds give bit-identical results: every operation is element-wise across lanes
 /// and no multiply-add is fused, so only the vector width differs.
@@ -140,40 +171,16 @@ fn avx2_available() -> bool {
     std::arch::is_x86_feature_detected!("avx2")
 }
 
-/// [`kalman_lanes_generic`] in its AVX2 build where the CPU has it (chosen at run time),
-/// otherwise in the baseline build (SSE2 on x86-64).
-fn kalman_lanes<const D: usize>(
-    y: &[[f64; LANES]],
-    n_final: [f64; LANES],
-    live: [bool; LANES],
-    h: f64,
-    lambda: [f64; LANES],
-    prune: [f64; LANES],
-) -> [f64; LANES] {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        #[allow(unsafe_code)]
-        // SAFETY: `kalman_lanes_avx2` only requires the CPU feature AVX2, which
-        // `avx2_available` has just detected at run time. Its body is safe Rust.
-        unsafe {
-            return kalman_lanes_avx2::<D>(y, n_final, live, h, lambda, prune);
-        }
-    }
-    kalman_lanes_generic::<D>(y, n_final, live, h, lambda, prune)
-}
-
-/// [`kalman_lanes_generic`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn kalman_lanes_avx2<const D: usize>(
-    y: &[[f64; LANES]],
-    n_final: [f64; LANES],
-    live: [bool; LANES],
-    h: f64,
-    lambda: [f64; LANES],
-    prune: [f64; LANES],
-) -> [f64; LANES] {
-    kalman_lanes_generic::<D>(y, n_final, live, h, lambda, prune)
+avx2_dispatch! {
+    /// [`kalman_lanes_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
+    fn kalman_lanes / kalman_lanes_avx2 => kalman_lanes_generic(
+        y: &[[f64; LANES]],
+        n_final: [f64; LANES],
+        live: [bool; LANES],
+        h: f64,
+        lambda: [f64; LANES],
+        prune: [f64; LANES]
+    ) -> [f64; LANES]
 }
 
 /// −2 log L of [`crate::smooth`]'s `kalman` (r = 1, σ² concentrated out, no store) for
@@ -560,28 +567,16 @@ impl<const D: usize> GainTable<D> {
     }
 }
 
-/// [`GainTable::new`] for up to [`LANES`] values of λ at once: the covariance recursions run
-/// in SIMD lanes (the operations of [`GainTable::build`], element-wise across lanes, so the
-/// tables are the same bit for bit), each lane's bookkeeping (gains, steady-state test,
-/// Σ ln S) per lane, until every lane is steady or the signal ends.
-pub(crate) fn gain_tables<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec<GainTable<D>> {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        #[allow(unsafe_code)]
-        // SAFETY: `gain_tables_avx2` only requires the CPU feature AVX2, which
-        // `avx2_available` has just detected at run time. Its body is safe Rust.
-        unsafe {
-            return gain_tables_avx2::<D>(n, h, lambdas);
-        }
-    }
-    gain_tables_generic::<D>(n, h, lambdas)
-}
-
-/// [`gain_tables_generic`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn gain_tables_avx2<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec<GainTable<D>> {
-    gain_tables_generic::<D>(n, h, lambdas)
+avx2_dispatch! {
+    /// [`GainTable::new`] for up to [`LANES`] values of λ at once: the covariance recursions run
+    /// in SIMD lanes (the operations of [`GainTable::build`], element-wise across lanes, so the
+    /// tables are the same bit for bit), each lane's bookkeeping (gains, steady-state test,
+    /// Σ ln S) per lane, until every lane is steady or the signal ends.
+    pub(crate) fn gain_tables / gain_tables_avx2 => gain_tables_generic(
+        n: usize,
+        h: f64,
+        lambdas: &[f64]
+    ) -> Vec<GainTable<D>>
 }
 
 #[inline(always)]
@@ -815,37 +810,15 @@ impl<const D: usize> SmootherPlan<D> {
     }
 }
 
-/// [`kalman_tabled_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
-fn kalman_tabled<const D: usize>(
-    y: &[[f64; LANES]],
-    live: [bool; LANES],
-    h: f64,
-    tables: [&GainTable<D>; LANES],
-    prune: [f64; LANES],
-) -> [f64; LANES] {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        #[allow(unsafe_code)]
-        // SAFETY: `kalman_tabled_avx2` only requires the CPU feature AVX2, which
-        // `avx2_available` has just detected at run time. Its body is safe Rust.
-        unsafe {
-            return kalman_tabled_avx2::<D>(y, live, h, tables, prune);
-        }
-    }
-    kalman_tabled_generic::<D>(y, live, h, tables, prune)
-}
-
-/// [`kalman_tabled_generic`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn kalman_tabled_avx2<const D: usize>(
-    y: &[[f64; LANES]],
-    live: [bool; LANES],
-    h: f64,
-    tables: [&GainTable<D>; LANES],
-    prune: [f64; LANES],
-) -> [f64; LANES] {
-    kalman_tabled_generic::<D>(y, live, h, tables, prune)
+avx2_dispatch! {
+    /// [`kalman_tabled_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
+    fn kalman_tabled / kalman_tabled_avx2 => kalman_tabled_generic(
+        y: &[[f64; LANES]],
+        live: [bool; LANES],
+        h: f64,
+        tables: [&GainTable<D>; LANES],
+        prune: [f64; LANES]
+    ) -> [f64; LANES]
 }
 
 /// [`kalman_lanes_generic`] for lanes without a missing sample, the covariance half read
