@@ -320,7 +320,10 @@ pub fn frames_columns(o: &Outcome) -> serde_json::Result<String> {
         dynamics: DynColumns::of(n, &o.loads),
         dynamics_filtered_only: DynColumns::of(n, &o.baseline_loads),
     };
-    serde_json::to_string(&c)
+    // ≈ 430 bytes a frame: sized once instead of grown by doubling
+    let mut out = Vec::with_capacity(512 * n + 1024);
+    serde_json::to_writer(&mut out, &c)?;
+    Ok(String::from_utf8(out).unwrap_or_default())
 }
 
 /// `report` (a JSON object) pretty-printed with `key: tail` appended as its last member,

@@ -495,9 +495,11 @@ impl<const D: usize> GainTable<D> {
     }
 
     fn empty(n: usize) -> GainTable<D> {
+        // most transients end within a few hundred steps; longer ones grow the vectors
+        let cap = n.min(512);
         GainTable {
-            g: Vec::new(),
-            s: Vec::new(),
+            g: Vec::with_capacity(cap),
+            s: Vec::with_capacity(cap),
             onset: n,
             g_st: [0.0; D],
             s_st: 0.0,
