@@ -391,7 +391,6 @@ pub fn write_csv_rows<F>(
 where
     F: Fn(usize, &mut RowWriter) + Sync,
 {
-    formats::ensure_not_input(path, inputs)?;
     let head = header.join(",") + "\n";
     formats::write_atomic_guarded(path, inputs, |w: &mut (dyn Write + Send)| {
         let err = |e: std::io::Error| formats::FormatError::Invalid {

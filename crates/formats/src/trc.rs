@@ -224,8 +224,9 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
     };
     // rows beyond NumFrames are an error at the first of them (after the rows before it)
     let considered = &data[..data.len().min(n_frames)];
+    const ROWS_PER_TASK: usize = 128;
     let blocks: Vec<(Vec<RowResult>, Vec<[f64; 3]>)> = considered
-        .par_chunks(128)
+        .par_chunks(ROWS_PER_TASK)
         .map(|rows| {
             let mut pos = Vec::with_capacity(rows.len() * n_markers);
             let res = rows
@@ -238,11 +239,8 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
     let mut positions: Vec<[f64; 3]> = Vec::with_capacity(considered.len() * n_markers);
     let mut first_frame = None;
     let mut prev_frame: Option<usize> = None;
-    let mut rows = 0usize;
-    let mut row_lines = considered.iter().map(|r| r.0);
-    for (res, pos) in blocks {
-        for r in res {
-            let lineno = row_lines.next().unwrap_or(0);
+    for ((res, pos), rows) in blocks.into_iter().zip(considered.chunks(ROWS_PER_TASK)) {
+        for (r, &(lineno, _)) in res.into_iter().zip(rows) {
             let frame = match r {
                 RowResult::Early(e) => return Err(e),
                 RowResult::Ok(f) | RowResult::Late(f, _) => f,
@@ -263,7 +261,6 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
             if let RowResult::Late(_, e) = r {
                 return Err(e);
             }
-            rows += 1;
         }
         positions.extend_from_slice(&pos);
     }
@@ -274,6 +271,7 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
             format!("more data rows than NumFrames = {n_frames}"),
         ));
     }
+    let rows = considered.len();
     if rows != n_frames {
         return Err(FormatError::text(
             source,
