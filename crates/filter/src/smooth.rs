@@ -253,6 +253,49 @@ pub(crate) const PRUNE_CHECK: usize = 64;
 /// Steps between two tests for the steady state of the Riccati recursion.
 pub(crate) const STEADY_CHECK: usize = 8;
 
+/// x_k|k−1 = F x_k−1|k−1 for the upper-triangular F of [`model`].
+#[inline(always)]
+pub(crate) fn predict<const D: usize>(f: &M<D>, x: &[f64; D]) -> [f64; D] {
+    let mut xp = [0.0; D];
+    for i in 0..D {
+        for j in i..D {
+            xp[i] += f[i][j] * x[j];
+        }
+    }
+    xp
+}
+
+/// −2 log L and σ̂² from the sums of a pass over `used` innovations: σ̂² = Σ e²/S / n,
+/// −2 log L = n ln σ̂² + Σ ln S; `None` for fewer than 2 innovations or a σ̂² that is not
+/// finite (a failed pass).
+#[inline(always)]
+pub(crate) fn log_likelihood(used: usize, sum_e2: f64, sum_logs: f64) -> Option<(f64, f64)> {
+    if used < 2 {
+        return None;
+    }
+    let n = used as f64;
+    let sigma2 = sum_e2 / n;
+    if !sigma2.is_finite() {
+        return None;
+    }
+    Some((n * sigma2.max(1e-300).ln() + sum_logs, sigma2))
+}
+
+/// Whether a pass can stop: the lower bound n ln(e2 / n) + logs of its final −2 log L, from
+/// the partial sums `e2` (Σ e²/S) and `logs` (Σ ln S) and the final number of innovations
+/// `n_final`, exceeds `prune` (see [`kalman`]).
+#[inline(always)]
+pub(crate) fn beyond_prune(n_final: f64, e2: f64, logs: f64, prune: f64) -> bool {
+    let bound = n_final * (e2 / n_final).max(1e-300).ln() + logs;
+    bound > prune + 1e-9 * prune.abs()
+}
+
+/// Point i of the coarse grid of [`search`] over [lo, hi] (log₁₀ λ).
+#[inline(always)]
+pub(crate) fn grid_point(lo: f64, hi: f64, i: usize) -> f64 {
+    lo + (hi - lo) * i as f64 / GRID_STEPS as f64
+}
+
 /// The measurement update of the covariance (observation of x₀ with unit variance): the
 /// innovation variance S = P₀₀ + 1, the gain g = P e₀ / S, and P ← P − g P₀ᵀ, formed in
 /// the upper triangle and mirrored (kept symmetric). Returns (g, S).
@@ -353,13 +396,7 @@ fn kalman<const D: usize>(
     let mut steady_idx = 0u32;
     for (k, &yk) in y.iter().enumerate() {
         if k > 0 {
-            let mut xp = [0.0; D];
-            for i in 0..D {
-                for j in i..D {
-                    xp[i] += f[i][j] * x[j];
-                }
-            }
-            x = xp;
+            x = predict(&f, &x);
             if steady.is_none() {
                 p = propagate(&f, &p, &q);
             }
@@ -449,8 +486,7 @@ fn kalman<const D: usize>(
                 ),
                 None => (sum_e2, sum_logs),
             };
-            let bound = n_final * (e2 / n_final).max(1e-300).ln() + logs;
-            if bound > prune + 1e-9 * prune.abs() {
+            if beyond_prune(n_final, e2, logs, prune) {
                 return Some((f64::INFINITY, f64::NAN));
             }
         }
@@ -463,15 +499,7 @@ fn kalman<const D: usize>(
         &mut sum_e2,
         &mut sum_logs,
     );
-    if used < 2 {
-        return None;
-    }
-    let n = used as f64;
-    let sigma2 = sum_e2 / n;
-    if !sigma2.is_finite() {
-        return None;
-    }
-    Some((n * sigma2.max(1e-300).ln() + sum_logs, sigma2))
+    log_likelihood(used, sum_e2, sum_logs)
 }
 
 /// RTS backward pass: smoothed scaled states.
@@ -515,19 +543,18 @@ pub(crate) const GRID_STEPS: usize = 8;
 /// two grid cells around the best point, to [`SEARCH_TOL`]. An objective value that is not
 /// finite (a failed filter pass) only ever triggers golden-section steps.
 fn search(objective: &dyn Fn(f64, f64) -> f64, lo: f64, hi: f64) -> f64 {
-    let steps = GRID_STEPS;
     let mut best = (hi, f64::INFINITY);
     // From the largest λ down, each pass pruned by the best value so far (`kalman`): the
     // smallest λ, whose filter transient lasts longest, rarely run to the end. Only the best
     // grid point matters, and pruning never changes which one it is.
-    for i in (0..=steps).rev() {
-        let ll = lo + (hi - lo) * i as f64 / steps as f64;
+    for i in (0..=GRID_STEPS).rev() {
+        let ll = grid_point(lo, hi, i);
         let v = objective(ll, best.1);
         if v < best.1 {
             best = (ll, v);
         }
     }
-    let w = (hi - lo) / steps as f64;
+    let w = (hi - lo) / GRID_STEPS as f64;
     let (a, b) = ((best.0 - w).max(lo), (best.0 + w).min(hi));
     let exact = |ll: f64| objective(ll, f64::INFINITY);
     brent(&exact, a, b, best, SEARCH_TOL)

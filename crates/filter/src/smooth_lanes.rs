@@ -8,12 +8,16 @@
 //! points and Brent steps (its Brent search driven point by point): [`smooth_splines`] returns
 //! what [`smooth_spline`](crate::smooth_spline) returns for each signal, bit for bit. Lanes
 //! whose pass was pruned or whose search has converged are masked out; the covariance work
-//! of a step is skipped once every remaining lane is in the steady state.
+//! of a step is skipped once every remaining lane is in the steady state. For signals
+//! without a missing sample the covariance half of a pass depends on λ and the length only:
+//! it is computed once per λ ([`GainTable`], 8 values of λ at a time) and shared, and the
+//! final smoothing pass of every λ comes from one [`SmootherPlan`].
 
 use crate::smooth::{
-    finish, inverse, log_product_flush, log_product_push, mat_mul, model, normalise, prior,
-    propagate, smoothed_from, steady_reached, transpose, trivial, update_covariance, Brent,
-    Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
+    mat_mul, model, normalise, predict, prior, propagate, smoothed_from, steady_reached, transpose,
+    trivial, update_covariance, Brent, Smoothed, SplineSettings, Trivial, GRID_STEPS, M,
+    PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
 
@@ -122,6 +126,23 @@ fn steady_step_lanes<const D: usize>(
     }
 }
 
+/// The innovation variances S = P₀₀ + 1 and gains g = P e₀ / S of every lane
+/// ([`crate::smooth`]'s `update_covariance`, before the covariance update).
+#[inline(always)]
+fn gains_lanes<const D: usize>(p: &ML<D>) -> ([f64; LANES], [[f64; LANES]; D]) {
+    let mut sv = [0.0; LANES];
+    for l in 0..LANES {
+        sv[l] = p[0][0][l] + 1.0;
+    }
+    let mut g = [[0.0; LANES]; D];
+    for i in 0..D {
+        for l in 0..LANES {
+            g[i][l] = p[i][0][l] / sv[l];
+        }
+    }
+    (sv, g)
+}
+
 fn lane_matrix<const D: usize>(m: &ML<D>, l: usize) -> M<D> {
     let mut out = [[0.0; D]; D];
     for i in 0..D {
@@ -209,20 +230,17 @@ fn kalman_lanes_generic<const D: usize>(
     let mut steady_steps = [0usize; LANES];
     let mut last_pp: [Option<M<D>>; LANES] = [None; LANES];
     // Σ e²/S and Σ ln S of lane l's steady run, added to its sums (the run then ends)
-    let flush = |l: usize,
-                 steady: &[bool; LANES],
-                 st_s: &[f64; LANES],
-                 e2: &mut [f64; LANES],
-                 k: &mut [usize; LANES],
-                 sum_e2: &mut [f64; LANES],
-                 sum_logs: &mut [f64; LANES]| {
-        if steady[l] {
-            sum_e2[l] += e2[l] / st_s[l];
-            sum_logs[l] += k[l] as f64 * st_s[l].ln();
-        }
-        e2[l] = 0.0;
-        k[l] = 0;
-    };
+    macro_rules! flush {
+        ($l:expr) => {
+            let l = $l;
+            if steady[l] {
+                sum_e2[l] += steady_e2[l] / st_s[l];
+                sum_logs[l] += steady_steps[l] as f64 * st_s[l].ln();
+            }
+            steady_e2[l] = 0.0;
+            steady_steps[l] = 0;
+        };
+    }
     // The prune test after step k (every PRUNE_CHECK steps, with the Σ ln S fold first):
     // a lane whose lower bound exceeds its `prune` drops out; none left ends the pass.
     macro_rules! prune_test {
@@ -243,8 +261,7 @@ fn kalman_lanes_generic<const D: usize>(
                     } else {
                         (sum_e2[l], sum_logs[l])
                     };
-                    let bound = n_final[l] * (e2 / n_final[l]).max(1e-300).ln() + logs;
-                    if bound > prune[l] + 1e-9 * prune[l].abs() {
+                    if beyond_prune(n_final[l], e2, logs, prune[l]) {
                         live[l] = false; // out[l] stays +∞
                     }
                 }
@@ -330,16 +347,7 @@ fn kalman_lanes_generic<const D: usize>(
             }
         } else {
             // gains and updated covariances of the lanes not in the steady state
-            let mut sv_c = [0.0; LANES];
-            let mut g_c = [[0.0; LANES]; D];
-            for l in 0..LANES {
-                sv_c[l] = p[0][0][l] + 1.0;
-            }
-            for i in 0..D {
-                for l in 0..LANES {
-                    g_c[i][l] = p[i][0][l] / sv_c[l];
-                }
-            }
+            let (sv_c, g_c) = gains_lanes(&p);
             let mut pu: ML<D> = [[[0.0; LANES]; D]; D];
             for i in 0..D {
                 for j in i..D {
@@ -410,15 +418,7 @@ fn kalman_lanes_generic<const D: usize>(
         // a missing sample ends a lane's steady state
         for l in 0..LANES {
             if live[l] != fin[l] {
-                flush(
-                    l,
-                    &steady,
-                    &st_s,
-                    &mut steady_e2,
-                    &mut steady_steps,
-                    &mut sum_e2,
-                    &mut sum_logs,
-                );
+                flush!(l);
                 steady[l] = false;
                 last_pp[l] = None;
             }
@@ -431,22 +431,9 @@ fn kalman_lanes_generic<const D: usize>(
             continue;
         }
         log_product_flush(&mut prod_s[l], &mut sum_logs[l]);
-        flush(
-            l,
-            &steady,
-            &st_s,
-            &mut steady_e2,
-            &mut steady_steps,
-            &mut sum_e2,
-            &mut sum_logs,
-        );
-        if used[l] < 2 {
-            continue;
-        }
-        let nu = used[l] as f64;
-        let sigma2 = sum_e2[l] / nu;
-        if sigma2.is_finite() {
-            out[l] = nu * sigma2.max(1e-300).ln() + sum_logs[l];
+        flush!(l);
+        if let Some((v, _)) = log_likelihood(used[l], sum_e2[l], sum_logs[l]) {
+            out[l] = v;
         }
     }
     out
@@ -616,68 +603,57 @@ fn gain_tables_generic<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec
             }
             break;
         }
-        {
-            if k > 0 {
-                p = propagate_lanes(&f, &p, &q);
-            }
-            let pp_now = p;
-            let mut sv = [0.0; LANES];
-            for l in 0..LANES {
-                sv[l] = p[0][0][l] + 1.0;
-            }
-            let mut g = [[0.0; LANES]; D];
-            for i in 0..D {
+        if k > 0 {
+            p = propagate_lanes(&f, &p, &q);
+        }
+        let pp_now = p;
+        let (sv, g) = gains_lanes(&p);
+        let row0 = p[0];
+        for i in 0..D {
+            for j in i..D {
                 for l in 0..LANES {
-                    g[i][l] = p[i][0][l] / sv[l];
+                    let a = p[i][j][l] - g[i][l] * row0[j][l];
+                    p[i][j][l] = a;
+                    p[j][i][l] = a;
                 }
             }
-            let row0 = p[0];
-            for i in 0..D {
-                for j in i..D {
-                    for l in 0..LANES {
-                        let a = p[i][j][l] - g[i][l] * row0[j][l];
-                        p[i][j][l] = a;
-                        p[j][i][l] = a;
-                    }
-                }
-            }
-            let seen = k;
-            let mut steady_now = [false; LANES];
-            if seen % STEADY_CHECK == 0 {
-                if have_last {
-                    let mut scale = [0.0f64; LANES];
-                    let mut diff = [0.0f64; LANES];
-                    for i in 0..D {
-                        for j in 0..D {
-                            for l in 0..LANES {
-                                scale[l] = scale[l].max(pp_now[i][j][l].abs());
-                                diff[l] = diff[l].max((pp_now[i][j][l] - last_pp[i][j][l]).abs());
-                            }
+        }
+        let seen = k;
+        let mut steady_now = [false; LANES];
+        if seen % STEADY_CHECK == 0 {
+            if have_last {
+                let mut scale = [0.0f64; LANES];
+                let mut diff = [0.0f64; LANES];
+                for i in 0..D {
+                    for j in 0..D {
+                        for l in 0..LANES {
+                            scale[l] = scale[l].max(pp_now[i][j][l].abs());
+                            diff[l] = diff[l].max((pp_now[i][j][l] - last_pp[i][j][l]).abs());
                         }
                     }
-                    for l in 0..LANES {
-                        steady_now[l] = seen > 2 * D && diff[l] <= 1e-13 * scale[l];
-                    }
                 }
-                last_pp = pp_now;
-                have_last = true;
+                for l in 0..LANES {
+                    steady_now[l] = seen > 2 * D && diff[l] <= 1e-13 * scale[l];
+                }
             }
-            for l in 0..LANES {
-                if !active[l] {
-                    continue;
-                }
-                let t = &mut tables[l];
-                let gl: [f64; D] = std::array::from_fn(|i| g[i][l]);
-                if steady_now[l] {
-                    t.onset = k;
-                    t.g_st = gl;
-                    t.s_st = sv[l];
-                } else {
-                    t.g.push(gl);
-                    t.s.push(sv[l]);
-                    if k >= D {
-                        log_product_push(&mut prod_s[l], &mut sum_logs[l], sv[l]);
-                    }
+            last_pp = pp_now;
+            have_last = true;
+        }
+        for l in 0..LANES {
+            if !active[l] {
+                continue;
+            }
+            let t = &mut tables[l];
+            let gl: [f64; D] = std::array::from_fn(|i| g[i][l]);
+            if steady_now[l] {
+                t.onset = k;
+                t.g_st = gl;
+                t.s_st = sv[l];
+            } else {
+                t.g.push(gl);
+                t.s.push(sv[l]);
+                if k >= D {
+                    log_product_push(&mut prod_s[l], &mut sum_logs[l], sv[l]);
                 }
             }
         }
@@ -747,21 +723,12 @@ impl<const D: usize> SmootherPlan<D> {
         let n = y.len();
         let t = &self.gains;
         let (f, _) = model::<D>(h, 1.0);
-        let predict = |x: &[f64; D]| {
-            let mut xp = [0.0; D];
-            for i in 0..D {
-                for j in i..D {
-                    xp[i] += f[i][j] * x[j];
-                }
-            }
-            xp
-        };
         let (mut x, _) = prior::<D>();
         let mut xs = vec![[0.0; D]; n];
         let (mut sum_e2, mut steady_e2) = (0.0f64, 0.0f64);
         for (k, &yk) in y.iter().enumerate() {
             if k > 0 {
-                x = predict(&x);
+                x = predict(&f, &x);
             }
             let e = yk - x[0];
             if k < t.onset {
@@ -783,19 +750,12 @@ impl<const D: usize> SmootherPlan<D> {
         if t.onset < n {
             sum_e2 += steady_e2 / t.s_st;
         }
-        let used = n.saturating_sub(D);
-        if used < 2 {
-            return None;
-        }
-        let sigma2 = sum_e2 / used as f64;
-        if !sigma2.is_finite() {
-            return None;
-        }
+        let (_, sigma2) = log_likelihood(n.saturating_sub(D), sum_e2, 0.0)?;
         // xs[k] holds x_k|k until step k of this loop makes it the smoothed state
         for k in (0..n.saturating_sub(1)).rev() {
             let c = if k < t.onset { &self.c[k] } else { &self.c_st };
             let xf = xs[k];
-            let xp = predict(&xf);
+            let xp = predict(&f, &xf);
             let mut d = [0.0; D];
             for i in 0..D {
                 d[i] = xs[k + 1][i] - xp[i];
@@ -871,8 +831,7 @@ fn kalman_tabled_generic<const D: usize>(
                     } else {
                         (sum_e2[l], logs)
                     };
-                    let bound = n_final * (e2 / n_final).max(1e-300).ln() + logs;
-                    if bound > prune[l] + 1e-9 * prune[l].abs() {
+                    if beyond_prune(n_final, e2, logs, prune[l]) {
                         live[l] = false; // out[l] stays +∞
                     }
                 }
@@ -935,14 +894,8 @@ fn kalman_tabled_generic<const D: usize>(
             sum_e2[l] += steady_e2[l] / s_st[l];
             sum_logs += (n - onset[l]) as f64 * s_st[l].ln();
         }
-        let used = n.saturating_sub(D);
-        if used < 2 {
-            continue;
-        }
-        let nu = used as f64;
-        let sigma2 = sum_e2[l] / nu;
-        if sigma2.is_finite() {
-            out[l] = nu * sigma2.max(1e-300).ln() + sum_logs;
+        if let Some((v, _)) = log_likelihood(n.saturating_sub(D), sum_e2[l], sum_logs) {
+            out[l] = v;
         }
     }
     out
@@ -982,10 +935,9 @@ fn grid_lanes<const D: usize>(
     tables: Option<&[GainTable<D>]>,
 ) -> Vec<(f64, f64)> {
     let (y, n_final, active) = lanes_of::<D>(ys);
-    let steps = GRID_STEPS;
     let mut best = [(hi, f64::INFINITY); LANES];
-    for i in (0..=steps).rev() {
-        let ll = lo + (hi - lo) * i as f64 / steps as f64;
+    for i in (0..=GRID_STEPS).rev() {
+        let ll = grid_point(lo, hi, i);
         let prune = std::array::from_fn(|l| best[l].1);
         let v = match tables {
             Some(t) => kalman_tabled::<D>(&y, active, h, [&t[i]; LANES], prune),
@@ -1004,7 +956,7 @@ fn grid_lanes<const D: usize>(
 /// i / GRID_STEPS) for signals of `n` samples without a missing one.
 fn grid_tables<const D: usize>(n: usize, h: f64, lo: f64, hi: f64) -> Vec<GainTable<D>> {
     let lambdas: Vec<f64> = (0..=GRID_STEPS)
-        .map(|i| 10f64.powf(lo + (hi - lo) * i as f64 / GRID_STEPS as f64))
+        .map(|i| 10f64.powf(grid_point(lo, hi, i)))
         .collect();
     lambdas
         .par_chunks(LANES)
