@@ -69,7 +69,8 @@ impl DrivenKinematics {
 ///
 /// 1. joint angles θ(q_k) of every frame of `measured_q` (frames × n, row-major; the
 ///    coordinates should be on or near the manifold, e.g. projected), unwrapped;
-/// 2. each angle smoothed by the quintic smoothing spline [`filter::smooth_spline`], which
+/// 2. each angle smoothed by the quintic smoothing spline ([`filter::smooth_splines`], all
+///    joints at once, the same as [`filter::smooth_spline`] one at a time), which
 ///    also gives θ̇ and θ̈ (missing frames are bridged by the spline);
 /// 3. frame by frame, the driven kinematic analysis: position by Newton with the square
 ///    Jacobian (paper eq. 14), warm-started from the previous frame (the first from the
@@ -123,10 +124,15 @@ pub fn silva_ambrosio_with(
     let mut rates = vec![0.0; nf * nj];
     let mut accels = vec![0.0; nf * nj];
     let mut smoothing = Vec::with_capacity(nj);
-    for j in 0..nj {
+    // every joint angle at once (the same results as one at a time)
+    let columns: Vec<Vec<f64>> = (0..nj)
+        .map(|j| raw.iter().map(|r| r[j]).collect())
+        .collect();
+    let refs: Vec<&[f64]> = columns.iter().map(|c| c.as_slice()).collect();
+    let smoothed = filter::smooth_splines(&refs, dt, spline);
+    for (j, s) in smoothed.into_iter().enumerate() {
         let name = model.joints[sys.drivers()[j].joint].name.clone();
-        let y: Vec<f64> = raw.iter().map(|r| r[j]).collect();
-        let s = filter::smooth_spline(&y, dt, spline).ok_or_else(|| DrivenError::Smoothing {
+        let s = s.ok_or_else(|| DrivenError::Smoothing {
             joint: name.clone(),
         })?;
         if s.value.len() != nf {
