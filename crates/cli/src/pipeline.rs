@@ -364,7 +364,8 @@ fn smooth_all(
     let mut info = Vec::with_capacity(n);
     match smoother {
         Smoother::Spline(s) => {
-            // the likelihood searches of 4 channels at a time in SIMD lanes, in parallel
+            // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
+            // SIMD lanes, the groups in parallel
             let refs: Vec<&[f64]> = channels.iter().map(|c| c.as_slice()).collect();
             let res = filter::smooth_splines(&refs, dt, s);
             for (k, r) in res.into_iter().enumerate() {
@@ -638,7 +639,6 @@ pub fn process_trial(
         (b?, c?)
     };
     timings.extend(base.timings);
-    timings.extend(corr.timings);
     let Corrected {
         kin: corrected,
         smoothing,
@@ -646,7 +646,9 @@ pub fn process_trial(
         position_reports,
         rate_reports,
         loads,
-    } = corr.result;
+        timings: corrected_timings,
+    } = corr;
+    timings.extend(corrected_timings);
     let baseline = base.kin;
     let baseline_loads = base.loads;
     Ok(Outcome {
@@ -681,7 +683,7 @@ struct Branch {
     timings: Vec<(String, f64)>,
 }
 
-/// What the corrected chain gives.
+/// What the corrected chain gives, with its stage timings.
 struct Corrected {
     kin: Kinematics,
     smoothing: Vec<ChannelSmoothing>,
@@ -689,11 +691,6 @@ struct Corrected {
     position_reports: Vec<FrameReport>,
     rate_reports: Vec<RatesReport>,
     loads: TrialDynamics,
-}
-
-/// [`Corrected`] with the chain's stage timings.
-struct CorrectedBranch {
-    result: Corrected,
     timings: Vec<(String, f64)>,
 }
 
@@ -712,7 +709,7 @@ fn corrected_chain(
     (dt, rate_hz): (f64, f64),
     names: &[String],
     start: Option<(&Kinematics, &[ChannelSmoothing])>,
-) -> Result<CorrectedBranch, PipelineError> {
+) -> Result<Corrected, PipelineError> {
     let n = model.n_coords();
     let frames = measured.len() / n;
     let mut timings = Vec::new();
@@ -922,15 +919,13 @@ fn corrected_chain(
         loads_per_frame,
     )?;
     lap("inverse_dynamics", &mut timings);
-    Ok(CorrectedBranch {
-        result: Corrected {
-            kin: corrected,
-            smoothing,
-            ik_reports,
-            position_reports,
-            rate_reports,
-            loads,
-        },
+    Ok(Corrected {
+        kin: corrected,
+        smoothing,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
         timings,
     })
 }
