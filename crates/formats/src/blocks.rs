@@ -1,6 +1,6 @@
 //! Text tables written block by block: waves of row blocks formatted in parallel (rayon)
-//! into buffers that are reused from wave to wave, each wave written in order before the
-//! next is formatted. A table of any length then needs a few MB of memory, always the same
+//! into buffers that are reused from wave to wave, each wave written in order by the calling
+//! thread while the pool formats the next. A table of any length then needs a few MB of memory, always the same
 //! (a 6001-row kinematics table is 16 MB of text: formatted into fresh memory, its pages
 //! cost more kernel time than the formatting itself).
 
@@ -40,19 +40,17 @@ where
     let mut start = 0;
     while start < n_rows {
         let more = start + wave_rows < n_rows;
-        let (written, ()) = rayon::join(
-            || -> std::io::Result<()> {
-                for b in &ready {
-                    w.write_all(b.as_bytes())?;
-                }
-                Ok(())
-            },
-            || {
-                if more {
-                    fill(&mut next, start + wave_rows);
-                }
-            },
-        );
+        // The next wave is formatted on the pool while this thread writes the last one: a
+        // write never occupies a pool thread (called from outside the pool, `rayon::join`
+        // would run both halves on pool threads, the write blocking one of them).
+        let written = rayon::in_place_scope(|s| {
+            if more {
+                let next = &mut next;
+                let fill = &fill;
+                s.spawn(move |_| fill(next, start + wave_rows));
+            }
+            ready.iter().try_for_each(|b| w.write_all(b.as_bytes()))
+        });
         written?;
         std::mem::swap(&mut ready, &mut next);
         start += wave_rows;
