@@ -449,22 +449,27 @@ pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<(
     .map_err(flat)
 }
 
-/// Rows of a joint-loads table in the layout of `truth_loads.csv` ([`invdyn::loads_header`]);
-/// frames that were not solved are empty.
-pub fn loads_rows(model: &Model, time: &[f64], d: &TrialDynamics) -> Vec<Vec<f64>> {
-    let width = invdyn::loads_header(model).len() - 1;
-    time.iter()
-        .zip(&d.frames)
-        .map(|(&t, fd)| {
-            let mut r = vec![t];
-            if fd.status == invdyn::DynStatus::Solved {
-                r.extend(invdyn::loads_row(model, fd));
-            } else {
-                r.extend(std::iter::repeat_n(f64::NAN, width));
-            }
-            r
-        })
-        .collect()
+/// Writes the joint-loads table of `d` (layout of `truth_loads.csv`, [`invdyn::loads_header`];
+/// a frame not solved as empty fields) without building its rows first.
+pub fn write_loads_csv(
+    path: &Path,
+    model: &Model,
+    time: &[f64],
+    d: &TrialDynamics,
+    inputs: &[&Path],
+) -> anyhow::Result<()> {
+    let header = invdyn::loads_header(model);
+    let width = header.len() - 1;
+    let rows = time.len().min(d.frames.len());
+    write_csv_rows(path, &header, rows, inputs, |k, row| {
+        row.push(time[k]);
+        let fd = &d.frames[k];
+        if fd.status == invdyn::DynStatus::Solved {
+            invdyn::for_each_load(model, fd, |v| row.push(v));
+        } else {
+            (0..width).for_each(|_| row.push(f64::NAN));
+        }
+    })
 }
 
 /// Reads a kinematics table in the layout of `truth_natural.csv`: time and frames × n

@@ -780,17 +780,22 @@ pub fn loads_header(model: &Model) -> Vec<String> {
 /// One row of the joint-loads table (without time), matching [`loads_header`].
 pub fn loads_row(model: &Model, fd: &FrameDynamics) -> Vec<f64> {
     let mut r = Vec::new();
+    for_each_load(model, fd, |v| r.push(v));
+    r
+}
+
+/// The values of [`loads_row`], in order, passed to `f` (no row built).
+pub fn for_each_load(model: &Model, fd: &FrameDynamics, mut f: impl FnMut(f64)) {
     for (j, jl) in model.joints.iter().zip(&fd.joints) {
-        r.extend_from_slice(&jl.force);
+        jl.force.iter().for_each(|&v| f(v));
         match j.kind {
-            JointKind::Revolute => r.push(jl.torque[0]),
-            JointKind::Spherical | JointKind::Free => r.extend_from_slice(&jl.torque),
+            JointKind::Revolute => f(jl.torque[0]),
+            JointKind::Spherical | JointKind::Free => jl.torque.iter().for_each(|&v| f(v)),
         }
     }
     for jl in &fd.joints {
-        r.extend_from_slice(&jl.moment);
+        jl.moment.iter().for_each(|&v| f(v));
     }
-    r
 }
 
 #[cfg(test)]

@@ -88,12 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
     let p_loads = args.out.join("joint_loads.csv");
-    cli::io::write_csv(
-        &p_loads,
-        &invdyn::loads_header(&model),
-        &cli::io::loads_rows(&model, &time, &dynamics),
-        &inputs,
-    )?;
+    cli::io::write_loads_csv(&p_loads, &model, &time, &dynamics, &inputs)?;
     let header: Vec<String> = [
         "time",
         "solved",

@@ -413,7 +413,6 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     }
     let t_write = Instant::now();
     let om = &outcome.model;
-    let loads_header = invdyn::loads_header(&model);
     let comparison = truth
         .as_ref()
         .map(|tr| compare(&model, &outcome, tr, args.trim_s));
@@ -436,17 +435,17 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let write_pair = |dir: &Path, kin: &Kinematics, loads: &invdyn::TrialDynamics| {
         let kp = dir.join("kinematics.csv");
         let lp = dir.join("joint_loads.csv");
-        let (a, b) = rayon::join(
-            || cli::io::write_kinematics_csv(&kp, &model, &outcome.time, kin, &inputs),
-            || {
-                cli::io::write_csv(
-                    &lp,
-                    &loads_header,
-                    &cli::io::loads_rows(om, &outcome.time, loads),
-                    &inputs,
-                )
-            },
-        );
+        // two threads of their own (not the pool's): each writes its file while the pool
+        // formats the next rows (`formats::blocks`)
+        let (a, b) = std::thread::scope(|sc| {
+            let loads_file =
+                sc.spawn(|| cli::io::write_loads_csv(&lp, om, &outcome.time, loads, &inputs));
+            let a = cli::io::write_kinematics_csv(&kp, &model, &outcome.time, kin, &inputs);
+            let b = loads_file
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("the joint-loads writer panicked")));
+            (a, b)
+        });
         a?;
         b?;
         anyhow::Ok(vec![kp, lp])
