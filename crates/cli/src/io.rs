@@ -439,8 +439,16 @@ pub fn write_kinematics_csv(
 
 /// Writes a text file whole (temporary file + rename), refusing to overwrite `inputs`.
 pub fn write_text(path: &Path, text: &str, inputs: &[&Path]) -> anyhow::Result<()> {
+    write_text_parts(path, &[text], inputs)
+}
+
+/// [`write_text`] of the concatenation of `parts`, written one after the other (not joined
+/// into one string first).
+pub fn write_text_parts(path: &Path, parts: &[&str], inputs: &[&Path]) -> anyhow::Result<()> {
     formats::write_atomic_guarded(path, inputs, |w: &mut (dyn Write + Send)| {
-        w.write_all(text.as_bytes())
+        parts
+            .iter()
+            .try_for_each(|p| w.write_all(p.as_bytes()))
             .map_err(|e| formats::FormatError::Invalid {
                 file: path.display().to_string(),
                 message: format!("cannot write: {e}"),

@@ -329,6 +329,13 @@ pub fn frames_columns(o: &Outcome) -> serde_json::Result<String> {
 /// `report` (a JSON object) pretty-printed with `key: tail` appended as its last member,
 /// `tail` being compact JSON text (one line), and a final newline.
 pub fn pretty_with_compact(report: &Value, key: &str, tail: &str) -> serde_json::Result<String> {
+    let (head, end) = pretty_around(report, key)?;
+    Ok(head + tail + end)
+}
+
+/// The text of [`pretty_with_compact`] without its tail: what comes before the tail and what
+/// comes after it, so that a long tail is written where it is, not copied into the text.
+pub fn pretty_around(report: &Value, key: &str) -> serde_json::Result<(String, &'static str)> {
     let mut text = serde_json::to_string_pretty(report)?;
     let k = serde_json::to_string(key)?;
     match text.rfind('}') {
@@ -336,9 +343,10 @@ pub fn pretty_with_compact(report: &Value, key: &str, tail: &str) -> serde_json:
             text.truncate(end);
             let body = text.trim_end();
             let sep = if body.ends_with('{') { "" } else { "," };
-            Ok(format!("{body}{sep}\n  {k}: {tail}\n}}\n"))
+            Ok((format!("{body}{sep}\n  {k}: "), "\n}\n"))
         }
-        _ => Ok(text + "\n"),
+        // not an object: the report alone (no member can be appended)
+        _ => Ok((text, "\n")),
     }
 }
 

@@ -577,8 +577,8 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     });
     // Pretty-printed, except the per-frame columns (last key), which stay on one line each
     // block so that long trials keep a small, readable file.
-    let text = cli::report::pretty_with_compact(&report, "frames", &frames_json)?;
-    cli::io::write_text(&report_path, &text, &inputs)?;
+    let (head, end) = cli::report::pretty_around(&report, "frames")?;
+    cli::io::write_text_parts(&report_path, &[&head, &frames_json, end], &inputs)?;
     progress.done();
 
     Ok(Processed {
