@@ -398,17 +398,15 @@ where
             message: format!("cannot write: {e}"),
         };
         w.write_all(head.as_bytes()).map_err(err)?;
-        formats::blocks::write_blocks(w, n_rows, |rows, b| {
-            for k in rows {
-                fill(
-                    k,
-                    &mut RowWriter {
-                        buf: &mut *b,
-                        first: true,
-                    },
-                );
-                b.push('\n');
-            }
+        formats::blocks::write_row_blocks(w, n_rows, |k, line| {
+            fill(
+                k,
+                &mut RowWriter {
+                    buf: line,
+                    first: true,
+                },
+            );
+            line.push('\n');
         })
         .map_err(err)
     })

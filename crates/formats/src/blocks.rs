@@ -58,6 +58,24 @@ where
     Ok(())
 }
 
+/// [`write_blocks`] one row at a time: `row(k, line)` appends the text of row k (line end
+/// included) to an empty buffer. Each row is formatted into a small buffer that stays in the
+/// core's L1 cache and appended to its block whole: the block's memory, last read by the
+/// writing thread, then takes one long copy per row instead of one short copy per value.
+pub fn write_row_blocks<F>(w: &mut (dyn Write + Send), n_rows: usize, row: F) -> std::io::Result<()>
+where
+    F: Fn(usize, &mut String) + Sync,
+{
+    write_blocks(w, n_rows, |rows, b| {
+        let mut line = String::with_capacity(4096);
+        for k in rows {
+            line.clear();
+            row(k, &mut line);
+            b.push_str(&line);
+        }
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,6 +92,14 @@ mod tests {
             .expect("written");
             let want: String = (0..n).map(|k| format!("{k}\n")).collect();
             assert_eq!(String::from_utf8(out).expect("utf-8"), want, "{n} rows");
+            let mut out = Vec::new();
+            write_row_blocks(&mut out, n, |k, line| line.push_str(&format!("{k}\n")))
+                .expect("written");
+            assert_eq!(
+                String::from_utf8(out).expect("utf-8"),
+                want,
+                "{n} rows, row by row"
+            );
         }
     }
 }

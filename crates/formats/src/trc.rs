@@ -325,23 +325,21 @@ pub fn to_string(trial: &MarkerTrial, name: &str) -> Result<String, FormatError>
 /// The data rows, formatted in parallel blocks ([`crate::blocks`]).
 fn write_rows(w: &mut (dyn std::io::Write + Send), trial: &MarkerTrial) -> std::io::Result<()> {
     let m = trial.labels.len();
-    crate::blocks::write_blocks(w, trial.n_frames, |rows, b| {
+    crate::blocks::write_row_blocks(w, trial.n_frames, |k, b| {
         use std::fmt::Write as _;
-        for k in rows {
-            let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
-            for j in 0..m {
-                let p = trial.get(k, j);
-                if p.iter().any(|v| v.is_nan()) {
-                    b.push_str("\t\t\t");
-                } else {
-                    for v in p {
-                        b.push('\t');
-                        crate::number::push_number(b, v);
-                    }
+        let _ = write!(b, "{}\t{:.6}", trial.first_frame + k, trial.time(k));
+        for j in 0..m {
+            let p = trial.get(k, j);
+            if p.iter().any(|v| v.is_nan()) {
+                b.push_str("\t\t\t");
+            } else {
+                for v in p {
+                    b.push('\t');
+                    crate::number::push_number(b, v);
                 }
             }
-            b.push('\n');
         }
+        b.push('\n');
     })
 }
 
