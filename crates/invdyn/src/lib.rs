@@ -30,12 +30,18 @@
 //! driving couples Gᵀμ into the row space of C_q (docs/METHOD.md §5 gives the measured
 //! difference on the benchmark).
 //!
+//! **Many frames at once.** [`inverse_dynamics`] solves the physical formulation of a
+//! tree-structured model 8 frames at a time in SIMD lanes (the same operations in the same
+//! order as [`inverse_dynamics_frame`], so the same results bit for bit), frame batches in
+//! parallel (rayon).
+//!
 //! External forces come as [`ExternalForceSeries`] (OpenSim's external-loads convention:
 //! force, point of application in the global frame, optional free moment) resampled to the
 //! kinematics' time base by linear interpolation (zero outside the series' time span).
 
 pub mod dense;
 mod forces;
+mod lanes;
 mod nullspace;
 
 pub use forces::{AppliedLoad, ExternalForceSeries};
@@ -218,20 +224,45 @@ fn driver_blocks(model: &Model) -> Vec<(usize, usize)> {
 /// joints, already known. Each body is then one 12 × 12 LU (≈ 1.2k flops) instead of a
 /// share of the dense 48 × 48 LU (≈ 74k flops for the four-DOF model).
 #[derive(Clone, Debug)]
-struct TreePlan {
+pub(crate) struct TreePlan {
     /// Bodies, children before parents.
-    order: Vec<usize>,
+    pub(crate) order: Vec<usize>,
     /// Per body, its 12 unknowns (column indices of Aᵀ: r < m constraint rows, m + d drivers).
-    own: Vec<[usize; NB]>,
+    pub(crate) own: Vec<[usize; NB]>,
     /// Per body, the already known columns that touch it: `known[known_ptr[b]..known_ptr[b+1]]`.
     known_ptr: Vec<usize>,
     known: Vec<usize>,
     /// (driver row, first coordinate) of every body block a driver row touches.
-    drv_blocks: Vec<(usize, usize)>,
+    pub(crate) drv_blocks: Vec<(usize, usize)>,
+    /// Per body, the same columns as 3-blocks of C_q's nonzero values (for the lanes, which
+    /// keep no dense C_q).
+    pub(crate) gather: Vec<BodyGather>,
+}
+
+/// A 3-block of a column of Aᵀ on one body: rows `row..row + 3` of the body's 12 equations,
+/// values `jvals[src..src + 3]`, in column `col` (own: 0..12; known: the multiplier index).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Entry {
+    pub(crate) col: usize,
+    pub(crate) row: usize,
+    pub(crate) src: usize,
+}
+
+/// Column sources of one body's equations.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct BodyGather {
+    /// Own constraint columns' 3-blocks on the body.
+    pub(crate) own: Vec<Entry>,
+    /// Own driver columns: (column 0..12, driver d).
+    pub(crate) own_drivers: Vec<(usize, usize)>,
+    /// The known columns, in the order of `TreePlan::known`: constraint columns' 3-blocks
+    /// (column = the multiplier index), then the driver rows (driver d, multiplier m + d).
+    pub(crate) known: Vec<Entry>,
+    pub(crate) known_drivers: Vec<usize>,
 }
 
 impl TreePlan {
-    fn new(model: &Model) -> Option<TreePlan> {
+    pub(crate) fn new(model: &Model) -> Option<TreePlan> {
         let nb = model.bodies.len();
         let (m, nd) = (model.n_constraints(), model.n_drivers());
         if m + nd != model.n_coords() {
@@ -328,12 +359,44 @@ impl TreePlan {
             known_ptr.push(known.len());
         }
         let drv_blocks = driver_blocks(model);
+        // the 3-blocks of a constraint column on body b: (row in the body, value index)
+        let blocks_on = |r: usize, b: usize| {
+            (pat.row_ptr[r]..pat.row_ptr[r + 1])
+                .filter(move |&e| pat.blocks[e] / NB == b)
+                .map(move |e| (pat.blocks[e] - NB * b, 3 * e))
+        };
+        let gather = (0..nb)
+            .map(|b| {
+                let mut g = BodyGather::default();
+                for (j, &c) in own[b].iter().enumerate() {
+                    if c < m {
+                        g.own
+                            .extend(blocks_on(c, b).map(|(row, src)| Entry { col: j, row, src }));
+                    } else {
+                        g.own_drivers.push((j, c - m));
+                    }
+                }
+                for &c in &known[known_ptr[b]..known_ptr[b + 1]] {
+                    if c < m {
+                        g.known.extend(blocks_on(c, b).map(|(row, src)| Entry {
+                            col: c,
+                            row,
+                            src,
+                        }));
+                    } else {
+                        g.known_drivers.push(c - m);
+                    }
+                }
+                g
+            })
+            .collect();
         Some(TreePlan {
             order,
             own,
             known_ptr,
             known,
             drv_blocks,
+            gather,
         })
     }
 
@@ -651,9 +714,23 @@ pub fn inverse_dynamics_frame(
         velocity: vel,
         acceleration: acc,
     };
-    // Joint loads (eq. 25–27).
-    for (j, joint) in model.joints.iter().enumerate() {
-        let jl = &mut out.joints[j];
+    joint_loads(model, q, |i| ws.jvals[i], &out.lambda, mu, &mut out.joints);
+    out.status = DynStatus::Solved;
+}
+
+/// The joint loads of one frame from its multipliers (eq. 25–27): λ of the constraint rows,
+/// μ of the drivers, `jval(i)` the i-th value of C_q's nonzero 3-blocks
+/// (`natcoord::JacobianPattern` order) in configuration `q`.
+pub(crate) fn joint_loads(
+    model: &Model,
+    q: &[f64],
+    jval: impl Fn(usize) -> f64,
+    lambda: &[f64],
+    mu: &[f64],
+    joints: &mut [JointLoads],
+) {
+    let pat = model.pattern();
+    for (joint, jl) in model.joints.iter().zip(joints.iter_mut()) {
         if joint.kind == JointKind::Free {
             // residual force and moment (eq. 26 for the six drivers of a floating base)
             for d in 0..3 {
@@ -664,14 +741,20 @@ pub fn inverse_dynamics_frame(
             continue;
         }
         for (d, &r) in joint.point_rows.iter().enumerate() {
-            jl.force[d] = out.lambda[r];
+            jl.force[d] = lambda[r];
         }
         let c = joint.child;
         let qc = &q[NB * c..NB * c + NB];
+        // the child's share of the axis equations' constraint force −C_qᵀλ
         let mut gf = [0.0; 12];
         for &r in &joint.axis_rows {
-            for k in 0..12 {
-                gf[k] -= ws.jac[r * n + NB * c + k] * out.lambda[r];
+            for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
+                let s = pat.blocks[e];
+                if s / NB == c {
+                    for d in 0..3 {
+                        gf[s - NB * c + d] -= jval(3 * e + d) * lambda[r];
+                    }
+                }
             }
         }
         let p = joint.point_child.eval(q);
@@ -687,7 +770,6 @@ pub fn inverse_dynamics_frame(
             JointKind::Free => {} // handled above
         }
     }
-    out.status = DynStatus::Solved;
 }
 
 /// The inverse dynamics of a whole trial.
@@ -700,6 +782,11 @@ pub struct TrialDynamics {
 /// Inverse dynamics of every frame, in parallel (rayon), each thread with its own
 /// [`Workspace`]. `q`, `qd`, `qdd` are frames × n (row-major); `loads[k]` are the applied
 /// loads of frame k (may be empty, or shorter than the trial: missing frames have none).
+///
+/// The physical formulation of a tree-structured model without a free joint runs 8 frames
+/// at a time, one per SIMD lane (AVX2 where the CPU has it); its results equal
+/// [`inverse_dynamics_frame`]'s bit for bit, and a frame it cannot solve is handed to that
+/// function, so statuses are the same too.
 pub fn inverse_dynamics(
     model: &Model,
     settings: &InvDynSettings,
@@ -731,6 +818,32 @@ pub fn inverse_dynamics(
         }
     }
     let mut out = vec![FrameDynamics::default(); frames];
+    let load_of = |k: usize| loads.get(k).map(|v| v.as_slice()).unwrap_or(&[]);
+    // the physical formulation of a tree: `lanes::LANES` frames at a time in SIMD lanes
+    let plan = (settings.formulation == Formulation::Physical)
+        .then(|| lanes::LanePlan::new(model))
+        .flatten();
+    if let Some(plan) = plan {
+        out.par_chunks_mut(lanes::LANES).enumerate().for_each_init(
+            || lanes::LaneWorkspace::new(model),
+            |ws, (c, fds)| {
+                let f0 = c * lanes::LANES;
+                let s = f0 * n..(f0 + fds.len()) * n;
+                lanes::inverse_dynamics_lanes(
+                    model,
+                    &plan,
+                    settings,
+                    &q[s.clone()],
+                    &qd[s.clone()],
+                    &qdd[s],
+                    |k| load_of(f0 + k),
+                    ws,
+                    fds,
+                );
+            },
+        );
+        return Ok(TrialDynamics { frames: out });
+    }
     out.par_iter_mut().enumerate().for_each_init(
         || Workspace::new(model),
         |ws, (k, fd)| {

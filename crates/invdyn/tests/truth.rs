@@ -185,3 +185,125 @@ fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
     }
     assert!(worst < 1e-8, "free vs revolute base differ by {worst:e}");
 }
+
+/// Every frame solved one at a time by `inverse_dynamics_frame`.
+fn frame_by_frame(
+    model: &natcoord::Model,
+    s: &InvDynSettings,
+    (q, qd, qdd): (&[f64], &[f64], &[f64]),
+    loads: &[Vec<AppliedLoad>],
+) -> Vec<invdyn::FrameDynamics> {
+    let n = model.n_coords();
+    let mut ws = invdyn::Workspace::new(model);
+    (0..q.len() / n)
+        .map(|k| {
+            let r = k * n..(k + 1) * n;
+            let mut fd = invdyn::FrameDynamics::default();
+            let l = loads.get(k).map(|v| v.as_slice()).unwrap_or(&[]);
+            invdyn::inverse_dynamics_frame(
+                model,
+                s,
+                &q[r.clone()],
+                &qd[r.clone()],
+                &qdd[r],
+                l,
+                &mut ws,
+                &mut fd,
+            );
+            fd
+        })
+        .collect()
+}
+
+/// The same status, and for a solved frame the same multipliers, joint loads and residuals
+/// bit for bit.
+fn assert_same_frames(a: &[invdyn::FrameDynamics], b: &[invdyn::FrameDynamics]) {
+    assert_eq!(a.len(), b.len());
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert_eq!(x.status, y.status, "frame {k}: status");
+        if x.status != invdyn::DynStatus::Solved {
+            continue;
+        }
+        assert_eq!(bits(&x.lambda), bits(&y.lambda), "frame {k}: λ");
+        for (j, (u, v)) in x.joints.iter().zip(&y.joints).enumerate() {
+            for (p, q) in [
+                (&u.force, &v.force),
+                (&u.moment, &v.moment),
+                (&u.torque, &v.torque),
+            ] {
+                assert_eq!(bits(p), bits(q), "frame {k}, joint {j}");
+            }
+        }
+        let r = |f: &invdyn::FrameDynamics| {
+            let r = &f.residuals;
+            bits(&[
+                r.equations_of_motion,
+                r.position,
+                r.velocity,
+                r.acceleration,
+            ])
+        };
+        assert_eq!(r(x), r(y), "frame {k}: residuals");
+    }
+}
+
+#[test]
+fn a_trial_solved_in_lanes_equals_the_one_frame_solver_bit_for_bit() {
+    // the exact benchmark kinematics with its tip force, and the same frames with noise on
+    // q, q̇, q̈ (inconsistent kinematics, as the filtered-only baseline has); 201 frames, so
+    // the last batch of lanes (8 frames each) is partial
+    let model = common::model();
+    let frames = common::truth_natural();
+    let (q, qd, qdd) = flat(&frames);
+    let loads = tip_loads(model.body_index("B4").expect("B4"));
+    let s = InvDynSettings::default();
+    let mut noisy = (q.clone(), qd.clone(), qdd.clone());
+    let mut x = 0x2545_F491_4F6C_DD1Du64;
+    let mut e = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for v in noisy.0.iter_mut() {
+        *v += 4e-3 * e();
+    }
+    for v in noisy.1.iter_mut().chain(noisy.2.iter_mut()) {
+        *v += 0.1 * e();
+    }
+    for (a, b, c) in [(&q, &qd, &qdd), (&noisy.0, &noisy.1, &noisy.2)] {
+        let lanes = invdyn::inverse_dynamics(&model, &s, a, b, c, &loads).expect("lanes");
+        let one = frame_by_frame(&model, &s, (a, b, c), &loads);
+        assert!(one.iter().all(|f| f.status == invdyn::DynStatus::Solved));
+        assert_same_frames(&lanes.frames, &one);
+    }
+}
+
+#[test]
+fn bad_frames_in_a_batch_get_the_one_frame_status_and_leave_their_neighbours_unchanged() {
+    let model = common::model();
+    let n = model.n_coords();
+    let frames = common::truth_natural();
+    let (mut q, mut qd, qdd) = flat(&frames[..40]);
+    let mut loads = tip_loads(model.body_index("B4").expect("B4"));
+    let s = InvDynSettings::default();
+    // frame 3: a NaN velocity; frame 10: body 2's u parallel to its v (no couple solves);
+    // frame 17: a non-finite load; frames 24–31: a whole batch of NaN
+    qd[3 * n + 5] = f64::NAN;
+    let b2 = model.body_index("B2").expect("B2") * natcoord::NB;
+    for d in 0..3 {
+        q[10 * n + b2 + 6 + d] = q[10 * n + b2 + 9 + d];
+    }
+    loads[17][0].force[1] = f64::INFINITY;
+    for v in &mut q[24 * n..32 * n] {
+        *v = f64::NAN;
+    }
+    let lanes = invdyn::inverse_dynamics(&model, &s, &q, &qd, &qdd, &loads).expect("lanes");
+    let one = frame_by_frame(&model, &s, (&q, &qd, &qdd), &loads);
+    assert_same_frames(&lanes.frames, &one);
+    for k in [3, 10, 17, 24, 31] {
+        assert_ne!(one[k].status, invdyn::DynStatus::Solved, "frame {k} is bad");
+    }
+    assert_eq!(one[4].status, invdyn::DynStatus::Solved);
+}

@@ -172,10 +172,22 @@ impl Body {
 pub fn couple_generalised_force(qb: &[f64], t: &[f64; 3], out: &mut [f64]) -> bool {
     let u = [qb[U], qb[U + 1], qb[U + 2]];
     let v = [qb[V], qb[V + 1], qb[V + 2]];
+    let Some(y) = couple_vector(&u, &v, t) else {
+        return false;
+    };
+    out[..12].fill(0.0);
+    out[U..U + 3].copy_from_slice(&crate::expr::cross(&y, &u));
+    out[V..V + 3].copy_from_slice(&crate::expr::cross(&y, &v));
+    true
+}
+
+/// The y of [`couple_generalised_force`]: (|u|² + |v|²) y − u(u·y) − v(v·y) = T, whose
+/// matrix A = s 𝟙 − u uᵀ − v vᵀ (s = |u|² + |v|²; eigenvalues s out of the (u, v) plane and
+/// s minus those of u uᵀ + v vᵀ in it: well conditioned unless u ∥ v) is solved by its
+/// adjugate, y = adj(A) T / det A. `None` when u ∥ v (det A ≤ ε s³) or y is not finite.
+#[inline]
+pub fn couple_vector(u: &[f64; 3], v: &[f64; 3], t: &[f64; 3]) -> Option<[f64; 3]> {
     let s = u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    // A = s 𝟙 − u uᵀ − v vᵀ (symmetric; eigenvalues s out of the (u, v) plane and
-    // s − the two eigenvalues of u uᵀ + v vᵀ in it: well conditioned unless u ∥ v), solved
-    // by its adjugate: y = adj(A) T / det A.
     let a = |i: usize, j: usize| (if i == j { s } else { 0.0 }) - u[i] * u[j] - v[i] * v[j];
     let (a00, a01, a02, a11, a12, a22) = (a(0, 0), a(0, 1), a(0, 2), a(1, 1), a(1, 2), a(2, 2));
     let c00 = a11 * a22 - a12 * a12;
@@ -185,21 +197,15 @@ pub fn couple_generalised_force(qb: &[f64], t: &[f64; 3], out: &mut [f64]) -> bo
     let c12 = a01 * a02 - a00 * a12;
     let c22 = a00 * a11 - a01 * a01;
     let det = a00 * c00 + a01 * c01 + a02 * c02;
-    // u ∥ v (or a zero vector): A is singular
     if !(det.abs() > f64::EPSILON * s * s * s) {
-        return false;
+        return None;
     }
     let y = [
         (c00 * t[0] + c01 * t[1] + c02 * t[2]) / det,
         (c01 * t[0] + c11 * t[1] + c12 * t[2]) / det,
         (c02 * t[0] + c12 * t[1] + c22 * t[2]) / det,
     ];
-    let fu = crate::expr::cross(&y, &u);
-    let fv = crate::expr::cross(&y, &v);
-    out[..12].fill(0.0);
-    out[U..U + 3].copy_from_slice(&fu);
-    out[V..V + 3].copy_from_slice(&fv);
-    y.iter().all(|x| x.is_finite())
+    y.iter().all(|x| x.is_finite()).then_some(y)
 }
 
 /// Generalised force of a force F applied at the body point with local coordinates c:
