@@ -89,7 +89,6 @@ pub(crate) struct LaneWorkspace {
     scalar: Workspace,
     lam: Vec<f64>,
     mu: Vec<f64>,
-    jvals: Vec<f64>,
 }
 
 impl LaneWorkspace {
@@ -109,7 +108,6 @@ impl LaneWorkspace {
             scalar: Workspace::new(model),
             lam: vec![0.0; m],
             mu: vec![0.0; nd],
-            jvals: vec![0.0; nv],
         }
     }
 }
@@ -590,14 +588,11 @@ fn lanes_generic<'a>(
         for (i, x) in ws.x[m..m + nd].iter().enumerate() {
             ws.mu[i] = x[l];
         }
-        for (v, x) in ws.jvals.iter_mut().zip(&ws.jv) {
-            *v = x[l];
-        }
         fd.joints.resize(model.joints.len(), JointLoads::default());
         fd.lambda.clear();
         fd.lambda.extend_from_slice(&ws.lam);
-        let jvals = &ws.jvals;
-        joint_loads(model, &q[r], |i| jvals[i], &ws.lam, &ws.mu, &mut fd.joints);
+        let jv = &ws.jv;
+        joint_loads(model, &q[r], |i| jv[i][l], &ws.lam, &ws.mu, &mut fd.joints);
         fd.residuals = FrameResiduals {
             equations_of_motion: lane_max(&ws.res, l),
             position: pos[l],
