@@ -1,5 +1,6 @@
 //! Inverse-dynamics throughput (physical formulation, eq. 24–27) on the four-DOF model:
-//! one frame (48 × 48 system), 10,000 frames serial and parallel, and the model size from 4
+//! one frame (48 × 48 system), 10,000 frames one at a time (serial), in SIMD lanes on one
+//! thread and in lanes on every thread (parallel), and the model size from 4
 //! to 32 bodies (generated revolute chain). Figures in docs/PERFORMANCE.md.
 //!
 //! Run: `cargo bench -p kinecon-benches --bench invdyn`
@@ -96,6 +97,18 @@ fn bench(c: &mut Criterion) {
                 inverse_dynamics_frame(&model, &settings, a, v, w, &[], &mut ws, &mut out);
                 black_box(&out);
             }
+        })
+    });
+    // `inverse_dynamics`: 8 frames at a time in SIMD lanes, on one thread and on all
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool");
+    g.bench_function("lanes_1_thread", |b| {
+        b.iter(|| {
+            one.install(|| {
+                black_box(inverse_dynamics(&model, &settings, &bq, &bqd, &bqdd, &[]).expect("ok"))
+            })
         })
     });
     g.bench_function("parallel", |b| {
