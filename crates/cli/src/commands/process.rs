@@ -580,6 +580,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let (head, end) = cli::report::pretty_around(&report, "frames")?;
     cli::io::write_text_parts(&report_path, &[&head, &frames_json, end], &inputs)?;
     progress.done();
+    std::mem::forget(loaded); // see `run`
 
     Ok(Processed {
         outcome,
@@ -643,5 +644,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!("note: {n}");
     }
     print!("{}", summary(&p, &args.out));
+    // The command ends here: the trial's arrays are left to the kernel, which reclaims them
+    // with the process, instead of being freed one by one first.
+    std::mem::forget(p);
     Ok(())
 }
