@@ -14,6 +14,7 @@ use crate::pipeline::{Kinematics, TrialInput};
 use anyhow::{bail, Context};
 use invdyn::{ExternalForceSeries, TrialDynamics};
 use natcoord::Model;
+use rayon::prelude::*;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -122,17 +123,21 @@ pub fn map_markers(
     }
     let f = trial.units.to_metres();
     let nm = trial.n_markers();
-    let mut out = Vec::with_capacity(trial.n_frames * idx.len());
-    for k in 0..trial.n_frames {
-        for &i in &idx {
-            let p = trial.positions[k * nm + i];
-            out.push(if p.iter().all(|v| v.is_finite()) {
-                [p[0] * f, p[1] * f, p[2] * f]
-            } else {
-                [f64::NAN; 3]
-            });
-        }
+    let mut out = vec![[f64::NAN; 3]; trial.n_frames * idx.len()];
+    if idx.is_empty() {
+        return Ok(out);
     }
+    // frames in parallel (a long trial is millions of coordinates)
+    out.par_chunks_mut(idx.len())
+        .enumerate()
+        .for_each(|(k, row)| {
+            for (o, &i) in row.iter_mut().zip(&idx) {
+                let p = trial.positions[k * nm + i];
+                if p.iter().all(|v| v.is_finite()) {
+                    *o = [p[0] * f, p[1] * f, p[2] * f];
+                }
+            }
+        });
     Ok(out)
 }
 
