@@ -373,65 +373,64 @@ fn lane_max(v: &[V], l: usize) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x[l].abs()))
 }
 
-/// Inverse dynamics of the `out.len() ≤ LANES` consecutive frames whose coordinates start at
-/// `q`, `qd`, `qdd` (frames × n), with the loads `loads(k)` of the k-th of them; the AVX2
-/// build where the CPU has it (chosen at run time), otherwise the baseline build. Both give
-/// bit-identical results: every operation is element-wise across lanes and no multiply-add
-/// is fused, so only the vector width differs.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn inverse_dynamics_lanes<'a>(
-    model: &Model,
-    plan: &LanePlan,
-    settings: &InvDynSettings,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    loads: impl Fn(usize) -> &'a [AppliedLoad],
+/// One batch of at most [`LANES`] consecutive frames: their coordinates (frames × n, from
+/// the batch's first frame) and `loads(k)`, the applied loads of its k-th frame.
+pub(crate) struct Batch<'a, F> {
+    pub(crate) model: &'a Model,
+    pub(crate) plan: &'a LanePlan,
+    pub(crate) settings: &'a InvDynSettings,
+    pub(crate) q: &'a [f64],
+    pub(crate) qd: &'a [f64],
+    pub(crate) qdd: &'a [f64],
+    pub(crate) loads: F,
+}
+
+/// Inverse dynamics of the `out.len() ≤ LANES` frames of `batch`; the AVX2 build where the
+/// CPU has it (chosen at run time), otherwise the baseline build. Both give bit-identical
+/// results: every operation is element-wise across lanes and no multiply-add is fused, so
+/// only the vector width differs.
+pub(crate) fn inverse_dynamics_lanes<'a, F>(
+    batch: &Batch<'a, F>,
     ws: &mut LaneWorkspace,
     out: &mut [FrameDynamics],
-) {
+) where
+    F: Fn(usize) -> &'a [AppliedLoad],
+{
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[allow(unsafe_code)]
         // SAFETY: the AVX2 build only requires the CPU feature AVX2, which has just been
         // detected at run time. Its body is safe Rust.
         unsafe {
-            return lanes_avx2(model, plan, settings, q, qd, qdd, loads, ws, out);
+            return lanes_avx2(batch, ws, out);
         }
     }
-    lanes_generic(model, plan, settings, q, qd, qdd, loads, ws, out)
+    lanes_generic(batch, ws, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-fn lanes_avx2<'a>(
-    model: &Model,
-    plan: &LanePlan,
-    settings: &InvDynSettings,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    loads: impl Fn(usize) -> &'a [AppliedLoad],
-    ws: &mut LaneWorkspace,
-    out: &mut [FrameDynamics],
-) {
-    lanes_generic(model, plan, settings, q, qd, qdd, loads, ws, out)
+fn lanes_avx2<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, out: &mut [FrameDynamics])
+where
+    F: Fn(usize) -> &'a [AppliedLoad],
+{
+    lanes_generic(batch, ws, out)
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn lanes_generic<'a>(
-    model: &Model,
-    plan: &LanePlan,
-    settings: &InvDynSettings,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    loads: impl Fn(usize) -> &'a [AppliedLoad],
-    ws: &mut LaneWorkspace,
-    out: &mut [FrameDynamics],
-) {
+fn lanes_generic<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, out: &mut [FrameDynamics])
+where
+    F: Fn(usize) -> &'a [AppliedLoad],
+{
+    let Batch {
+        model,
+        plan,
+        settings,
+        q,
+        qd,
+        qdd,
+        ref loads,
+    } = *batch;
     let k = out.len();
     let (n, m, nd) = (model.n_coords(), model.n_constraints(), model.n_drivers());
     let pat = model.pattern();
@@ -446,19 +445,23 @@ fn lanes_generic<'a>(
             .chain(&qdd[r])
             .all(|v| v.is_finite());
     }
+    // a frame the lanes leave to the one-frame solver
+    let one_frame = |f: usize, fd: &mut FrameDynamics, sw: &mut Workspace| {
+        let r = frame(f);
+        inverse_dynamics_frame(
+            model,
+            settings,
+            &q[r.clone()],
+            &qd[r.clone()],
+            &qdd[r],
+            loads(f),
+            sw,
+            fd,
+        );
+    };
     let Some(src_of_fill) = ok.iter().position(|&o| o) else {
         for (f, fd) in out.iter_mut().enumerate() {
-            let r = frame(f);
-            inverse_dynamics_frame(
-                model,
-                settings,
-                &q[r.clone()],
-                &qd[r.clone()],
-                &qdd[r],
-                loads(f),
-                &mut ws.scalar,
-                fd,
-            );
+            one_frame(f, fd, &mut ws.scalar);
         }
         return;
     };
@@ -568,20 +571,11 @@ fn lanes_generic<'a>(
         }
     }
     for (l, fd) in out.iter_mut().enumerate() {
-        let r = frame(l);
         if !ok[l] {
-            inverse_dynamics_frame(
-                model,
-                settings,
-                &q[r.clone()],
-                &qd[r.clone()],
-                &qdd[r],
-                loads(l),
-                &mut ws.scalar,
-                fd,
-            );
+            one_frame(l, fd, &mut ws.scalar);
             continue;
         }
+        let r = frame(l);
         for (i, x) in ws.x[..m].iter().enumerate() {
             ws.lam[i] = x[l];
         }

@@ -829,17 +829,16 @@ pub fn inverse_dynamics(
             |ws, (c, fds)| {
                 let f0 = c * lanes::LANES;
                 let s = f0 * n..(f0 + fds.len()) * n;
-                lanes::inverse_dynamics_lanes(
+                let batch = lanes::Batch {
                     model,
-                    &plan,
+                    plan: &plan,
                     settings,
-                    &q[s.clone()],
-                    &qd[s.clone()],
-                    &qdd[s],
-                    |k| load_of(f0 + k),
-                    ws,
-                    fds,
-                );
+                    q: &q[s.clone()],
+                    qd: &qd[s.clone()],
+                    qdd: &qdd[s],
+                    loads: |k| load_of(f0 + k),
+                };
+                lanes::inverse_dynamics_lanes(&batch, ws, fds);
             },
         );
         return Ok(TrialDynamics { frames: out });
