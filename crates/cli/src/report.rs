@@ -345,8 +345,10 @@ pub fn pretty_around(report: &Value, key: &str) -> serde_json::Result<(String, &
             let sep = if body.ends_with('{') { "" } else { "," };
             Ok((format!("{body}{sep}\n  {k}: "), "\n}\n"))
         }
-        // not an object: the report alone (no member can be appended)
-        _ => Ok((text, "\n")),
+        // only an object can take the member
+        _ => Err(serde::ser::Error::custom(
+            "the report is not a JSON object: no member can be appended",
+        )),
     }
 }
 

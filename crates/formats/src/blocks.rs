@@ -1,8 +1,8 @@
 //! Text tables written block by block: waves of row blocks formatted in parallel (rayon)
 //! into buffers that are reused from wave to wave, each wave written in order by the calling
-//! thread while the pool formats the next. A table of any length then needs a few MB of memory, always the same
-//! (a 6001-row kinematics table is 16 MB of text: formatted into fresh memory, its pages
-//! cost more kernel time than the formatting itself).
+//! thread while the pool formats the next. A table of any length then needs a few MB of
+//! memory, always the same (a 6001-row kinematics table is 16 MB of text: formatted into
+//! fresh memory, its pages cost more kernel time than the formatting itself).
 
 use rayon::prelude::*;
 use std::io::Write;

@@ -8,7 +8,10 @@
 //! and the joint loads (eq. 25–27, from the multipliers) stay frame by frame. A lane whose
 //! frame the one-frame function might not solve — a non-finite input, a load or basis that
 //! fails, a pivot below the singular tolerance — is recomputed by that function, so the
-//! statuses are its own; solved frames agree with it to rounding.
+//! statuses are its own. Every sum runs in that function's order, so solved frames get its
+//! values bit for bit; the one exception is the sign of a zero: the lanes skip a zero term
+//! only where every lane has it (an LU row whose multiplier is zero in all lanes, C_q's
+//! structural zeros), the one-frame code wherever it meets one.
 
 use crate::{
     generalised_forces, inverse_dynamics_frame, joint_loads, AppliedLoad, DynStatus, FrameDynamics,
@@ -366,8 +369,8 @@ fn tree_solve_lanes(
     }
 }
 
-/// max |v| of lane l over `v`, NaN-propagating as the one-frame `max_abs` is not: the
-/// inputs here are finite (checked before).
+/// max |v| of lane l over `v`, as the one-frame `max_abs` folds it (`f64::max`, which
+/// ignores NaN).
 #[inline(always)]
 fn lane_max(v: &[V], l: usize) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x[l].abs()))

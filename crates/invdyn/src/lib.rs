@@ -32,8 +32,8 @@
 //!
 //! **Many frames at once.** [`inverse_dynamics`] solves the physical formulation of a
 //! tree-structured model 8 frames at a time in SIMD lanes (the same operations in the same
-//! order as [`inverse_dynamics_frame`], so the same results bit for bit), frame batches in
-//! parallel (rayon).
+//! order as [`inverse_dynamics_frame`], so the same results bit for bit, up to the sign of a
+//! zero), frame batches in parallel (rayon).
 //!
 //! External forces come as [`ExternalForceSeries`] (OpenSim's external-loads convention:
 //! force, point of application in the global frame, optional free moment) resampled to the
@@ -785,8 +785,8 @@ pub struct TrialDynamics {
 ///
 /// The physical formulation of a tree-structured model without a free joint runs 8 frames
 /// at a time, one per SIMD lane (AVX2 where the CPU has it); its results equal
-/// [`inverse_dynamics_frame`]'s bit for bit, and a frame it cannot solve is handed to that
-/// function, so statuses are the same too.
+/// [`inverse_dynamics_frame`]'s bit for bit (up to the sign of a zero, `lanes`), and a frame
+/// it cannot solve is handed to that function, so statuses are the same too.
 pub fn inverse_dynamics(
     model: &Model,
     settings: &InvDynSettings,

@@ -182,9 +182,12 @@ pub fn couple_generalised_force(qb: &[f64], t: &[f64; 3], out: &mut [f64]) -> bo
 }
 
 /// The y of [`couple_generalised_force`]: (|u|² + |v|²) y − u(u·y) − v(v·y) = T, whose
-/// matrix A = s 𝟙 − u uᵀ − v vᵀ (s = |u|² + |v|²; eigenvalues s out of the (u, v) plane and
-/// s minus those of u uᵀ + v vᵀ in it: well conditioned unless u ∥ v) is solved by its
-/// adjugate, y = adj(A) T / det A. `None` when u ∥ v (det A ≤ ε s³) or y is not finite.
+/// matrix A = s 𝟙 − u uᵀ − v vᵀ (s = |u|² + |v|²; eigenvalues s out of the (u, v) plane and,
+/// in it, the two eigenvalues of u uᵀ + v vᵀ swapped: well conditioned unless u ∥ v) is
+/// solved by its adjugate, y = adj(A) T / det A, with det A = s |u × v|² (exact to rounding,
+/// unlike a cofactor expansion, whose error is of the order of ε s³ when u ∥ v). `None` when
+/// det A ≤ ε s³ (u and v parallel to within ≈ 3·10⁻⁸ rad for unit vectors) or y is not
+/// finite.
 #[inline]
 pub fn couple_vector(u: &[f64; 3], v: &[f64; 3], t: &[f64; 3]) -> Option<[f64; 3]> {
     let s = u[0] * u[0] + u[1] * u[1] + u[2] * u[2] + v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
@@ -196,8 +199,9 @@ pub fn couple_vector(u: &[f64; 3], v: &[f64; 3], t: &[f64; 3]) -> Option<[f64; 3
     let c11 = a00 * a22 - a02 * a02;
     let c12 = a01 * a02 - a00 * a12;
     let c22 = a00 * a11 - a01 * a01;
-    let det = a00 * c00 + a01 * c01 + a02 * c02;
-    if !(det.abs() > f64::EPSILON * s * s * s) {
+    let w = crate::expr::cross(u, v);
+    let det = s * crate::expr::dot(&w, &w);
+    if !(det > f64::EPSILON * s * s * s) {
         return None;
     }
     let y = [

@@ -177,6 +177,48 @@ fn couple_generalised_force_has_the_requested_moment_and_no_resultant() {
     }
 }
 
+#[test]
+fn the_couple_is_solved_for_any_non_parallel_pair_and_refused_for_a_parallel_one() {
+    // (|u|² + |v|²) y − u(u·y) − v(v·y) = T checked by substitution for u, v at angles
+    // from 90° down to 1e-4 rad; v = c·u (exactly parallel) refused for every c
+    let mut x = 0x9E37_79B9_7F4A_7C15u64;
+    let mut r = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for _ in 0..2000 {
+        let u = [r(), r(), r()];
+        let t = [r(), r(), r()];
+        let c = 4.0 * r();
+        assert!(
+            body::couple_vector(&u, &[c * u[0], c * u[1], c * u[2]], &t).is_none(),
+            "u ∥ v accepted: u {u:?}, c {c}"
+        );
+        let w = [r(), r(), r()];
+        for ang in [1.0f64, 1e-2, 1e-4] {
+            // v: u turned by `ang` towards w (a direction off u's line)
+            let v: [f64; 3] = std::array::from_fn(|d| u[d] + ang * w[d]);
+            let y = body::couple_vector(&u, &v, &t).expect("not parallel");
+            let s: f64 = u.iter().chain(&v).map(|a| a * a).sum();
+            let (uy, vy): (f64, f64) = (
+                (0..3).map(|d| u[d] * y[d]).sum(),
+                (0..3).map(|d| v[d] * y[d]).sum(),
+            );
+            let scale = t.iter().map(|a| a.abs()).fold(0.0, f64::max);
+            for d in 0..3 {
+                let lhs = s * y[d] - u[d] * uy - v[d] * vy;
+                assert!(
+                    (lhs - t[d]).abs() <= 1e-12 * scale / (ang * ang),
+                    "angle {ang}: residual {:e}",
+                    lhs - t[d]
+                );
+            }
+        }
+    }
+}
+
 fn rot(axis: [f64; 3], ang: f64) -> Rotation3<f64> {
     let a = Vector3::from(axis);
     if a.norm() < 1e-3 {

@@ -580,7 +580,6 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let (head, end) = cli::report::pretty_around(&report, "frames")?;
     cli::io::write_text_parts(&report_path, &[&head, &frames_json, end], &inputs)?;
     progress.done();
-    std::mem::forget(loaded); // see `run`
 
     Ok(Processed {
         outcome,
