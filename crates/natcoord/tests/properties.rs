@@ -206,11 +206,18 @@ fn the_couple_is_solved_for_any_non_parallel_pair_and_refused_for_a_parallel_one
                 (0..3).map(|d| u[d] * y[d]).sum(),
                 (0..3).map(|d| v[d] * y[d]).sum(),
             );
+            // rounding bound: ε |A| |y| with |y| ≤ |T| / λ_min, λ_min ≥ |u × v|² / s
+            let uv = [
+                u[1] * v[2] - u[2] * v[1],
+                u[2] * v[0] - u[0] * v[2],
+                u[0] * v[1] - u[1] * v[0],
+            ];
+            let lam_min = uv.iter().map(|a| a * a).sum::<f64>() / s;
             let scale = t.iter().map(|a| a.abs()).fold(0.0, f64::max);
             for d in 0..3 {
                 let lhs = s * y[d] - u[d] * uy - v[d] * vy;
                 assert!(
-                    (lhs - t[d]).abs() <= 1e-12 * scale / (ang * ang),
+                    (lhs - t[d]).abs() <= 1e3 * f64::EPSILON * s * scale / lam_min,
                     "angle {ang}: residual {:e}",
                     lhs - t[d]
                 );
