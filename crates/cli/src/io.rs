@@ -684,9 +684,18 @@ pub fn assign_platforms_nearest(
 mod tests {
     use super::*;
 
+    /// The four-DOF model of `examples/four_dof/model.json`.
+    fn tests_model() -> Model {
+        Model::from_json_str(
+            include_str!("../../../examples/four_dof/model.json"),
+            "four_dof",
+        )
+        .expect("model")
+    }
+
     #[test]
     fn platform_loads_go_to_the_body_nearest_the_centre_of_pressure() {
-        let model = crate::io::tests_model();
+        let model = tests_model();
         // two frames; B1's markers near x = 0.2, B4's near x = 0.4 (reference layout)
         let q = model.reference_q();
         let mut pos = vec![[0.0; 3]; model.markers.len()];
@@ -720,13 +729,4 @@ mod tests {
         assert_eq!(to_b4.force, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 20.0]]);
         assert_eq!(to_b1.name, "fp1:B1");
     }
-}
-
-#[cfg(test)]
-pub(crate) fn tests_model() -> Model {
-    Model::from_json_str(
-        include_str!("../../../examples/four_dof/model.json"),
-        "four_dof",
-    )
-    .expect("model")
 }
