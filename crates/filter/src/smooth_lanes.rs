@@ -13,6 +13,9 @@
 //! it is computed once per λ ([`GainTable`], 8 values of λ at a time) and shared, and the
 //! final smoothing pass of every λ comes from one [`SmootherPlan`].
 
+// the lane loops index several arrays by the lane (the shape the compiler vectorises)
+#![allow(clippy::needless_range_loop)]
+
 use crate::smooth::{
     beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
     mat_mul, model, normalise, predict, prior, propagate, smoothed_from, steady_reached, transpose,

@@ -3,6 +3,9 @@
 //! allocation per frame. Tree-structured models solve the same system body by body
 //! (12 × 12 blocks, [`lu_factor_scaled`]).
 
+// the pivot loops index the permutation and the rows by the same k
+#![allow(clippy::needless_range_loop)]
+
 /// Factorises the row-major n × n matrix `a` in place (PA = LU, unit lower L) and records
 /// the row permutation in `piv`. Returns false when a pivot is not finite or at most `tol`
 /// times the largest absolute entry of the matrix (numerically singular).

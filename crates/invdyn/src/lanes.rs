@@ -13,6 +13,9 @@
 //! only where every lane has it (an LU row whose multiplier is zero in all lanes, C_q's
 //! structural zeros), the one-frame code wherever it meets one.
 
+// the lane loops index several arrays by the lane (the shape the compiler vectorises)
+#![allow(clippy::needless_range_loop)]
+
 use crate::{
     generalised_forces, inverse_dynamics_frame, joint_loads, AppliedLoad, DynStatus, FrameDynamics,
     FrameResiduals, InvDynSettings, JointLoads, TreePlan, Workspace,

@@ -938,7 +938,7 @@ impl Model {
         let nm = self.markers.len();
         let n = self.n_coords();
         let map = crate::markers::MarkerMap::new(self);
-        let frames = if nm == 0 { 0 } else { markers.len() / nm };
+        let frames = markers.len().checked_div(nm).unwrap_or(0);
         // body coordinates of every frame from the placed markers (eq. 19)
         let mut q = vec![0.0; frames * n];
         let mut fits = vec![crate::markers::BodyFit::Missing; self.bodies.len()];
