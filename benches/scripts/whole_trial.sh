@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# `kinecon process` against the NumPy implementation of ../shared/reference/numpy_method/ on
+# the 6001-frame trial of `kinecon synth --duration 60`, in the same run: BLOCKS times
+# (RUNS kinecon runs, then one NumPy run), then RUNS kinecon runs again. Prints each block's
+# wall-time median and minimum, each NumPy run, and the ratio of each NumPy run to the
+# kinecon medians on either side of it (docs/PERFORMANCE.md, "Whole trial").
+#
+#   bash benches/scripts/whole_trial.sh            # 3 blocks of 10 runs
+#   RUNS=7 BLOCKS=2 bash benches/scripts/whole_trial.sh
+#
+# Needs python3 with numpy and scipy. NumPy runs with BLAS on one thread, its fastest
+# setting on the 2-core machine (its default threads are slower there).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+shared="${SHARED:-$root/../shared}"
+runs="${RUNS:-10}"
+blocks="${BLOCKS:-3}"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+cargo build --release -q -p cli --manifest-path "$root/Cargo.toml"
+target="$(cargo metadata --format-version 1 --no-deps --manifest-path "$root/Cargo.toml" |
+  python3 -c 'import json, sys; print(json.load(sys.stdin)["target_directory"])')"
+k="$target/release/kinecon"
+model="$root/examples/four_dof/model.json"
+"$k" synth --duration 60 --out "$work/trial" > /dev/null
+trial="$work/trial"
+
+kinecon_block() {
+  for _ in $(seq "$runs"); do
+    rm -rf "$work/out"
+    /usr/bin/time -f "%e" "$k" process --model "$model" --markers "$trial/markers_noisy.trc" \
+      --forces "$trial/external_forces.mot" --out "$work/out" -q 2>&1 > /dev/null | tail -1
+  done | python3 -c '
+import statistics, sys
+w = [float(l) for l in sys.stdin if l.strip()]
+print(f"kinecon {statistics.median(w):.3f} {min(w):.3f}")'
+}
+
+numpy_run() {
+  (cd "$shared/reference/numpy_method" &&
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 /usr/bin/time -f "%e" \
+      python3 method.py --markers "$trial/markers_noisy.trc" \
+      --forces "$trial/external_forces.mot" --out "$work/numpy" 2>&1 > /dev/null | tail -1) |
+    sed 's/^/numpy /'
+}
+
+{
+  for _ in $(seq "$blocks"); do
+    kinecon_block
+    numpy_run
+  done
+  kinecon_block
+} | python3 -c '
+import sys
+rows = [l.split() for l in sys.stdin if l.strip()]
+for r in rows:
+    if r[0] == "kinecon":
+        print(f"kinecon  median {float(r[1]):.3f} s  fastest {float(r[2]):.3f} s")
+    else:
+        print(f"numpy    {float(r[1]):.2f} s")
+for i, r in enumerate(rows):
+    if r[0] == "numpy":
+        side = [float(rows[j][1]) for j in (i - 1, i + 1)]
+        n = float(r[1])
+        print(f"numpy {n:.2f} s / kinecon medians beside it: "
+              f"{n / max(side):.0f}-{n / min(side):.0f}x")
+'
