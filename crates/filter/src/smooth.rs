@@ -742,6 +742,25 @@ pub(crate) fn smoothed_from<const D: usize>(
     }
 }
 
+/// [`smoothed_from`] of lane `l` of states kept lane by lane (`xs[k][i][l]`).
+pub(crate) fn smoothed_from_lane<const D: usize, const L: usize>(
+    xs: &[[[f64; L]; D]],
+    l: usize,
+    sigma2: f64,
+    y0: f64,
+    scale: f64,
+    dt: f64,
+    log_lambda: f64,
+) -> Smoothed {
+    Smoothed {
+        value: xs.iter().map(|x| y0 + scale * x[0][l]).collect(),
+        rate: xs.iter().map(|x| scale * x[1][l] / dt).collect(),
+        accel: xs.iter().map(|x| scale * x[2][l] / (dt * dt)).collect(),
+        log_lambda,
+        noise_sd: scale * sigma2.sqrt(),
+    }
+}
+
 /// What [`trivial`] found for a signal.
 pub(crate) enum Trivial {
     /// Nothing to smooth: this is the result.

@@ -18,9 +18,9 @@
 
 use crate::smooth::{
     beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
-    mat_mul, model, normalise, predict, prior, propagate, smoothed_from, steady_reached, transpose,
-    trivial, update_covariance, Brent, Smoothed, SplineSettings, Trivial, GRID_STEPS, M,
-    PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    mat_mul, model, normalise, predict, prior, propagate, smoothed_from, smoothed_from_lane,
+    steady_reached, transpose, trivial, update_covariance, Brent, Smoothed, SplineSettings,
+    Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
 
@@ -776,6 +776,115 @@ impl<const D: usize> SmootherPlan<D> {
 }
 
 avx2_dispatch! {
+    /// [`apply_plans_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
+    fn apply_plans / apply_plans_avx2 => apply_plans_generic(
+        y: &[[f64; LANES]],
+        h: f64,
+        plans: [&SmootherPlan<D>; LANES]
+    ) -> (Vec<[[f64; LANES]; D]>, [Option<f64>; LANES])
+}
+
+/// [`SmootherPlan::apply`] of [`LANES`] complete signals of one length at once, each lane
+/// with its own plan: the same smoothed scaled states (`xs[k][i][l]`) and σ̂² (`None` where
+/// `apply` gives `None`), bit for bit — the same operations in the same order, lane by lane.
+/// The steps before every lane's steady state go lane by lane; after it, in vectors.
+#[inline(always)]
+fn apply_plans_generic<const D: usize>(
+    y: &[[f64; LANES]],
+    h: f64,
+    plans: [&SmootherPlan<D>; LANES],
+) -> (Vec<[[f64; LANES]; D]>, [Option<f64>; LANES]) {
+    let n = y.len();
+    let (f, _) = model::<D>(h, 1.0);
+    let onset: [usize; LANES] = std::array::from_fn(|l| plans[l].gains.onset);
+    let steady_from = onset.iter().copied().max().unwrap_or(0);
+    let mut g_st = [[0.0; LANES]; D];
+    let mut c_st = [[[0.0; LANES]; D]; D];
+    for (l, p) in plans.iter().enumerate() {
+        for i in 0..D {
+            g_st[i][l] = p.gains.g_st[i];
+            for j in 0..D {
+                c_st[i][j][l] = p.c_st[i][j];
+            }
+        }
+    }
+    let (x0, _) = prior::<D>();
+    let mut x = [[0.0; LANES]; D];
+    for i in 0..D {
+        x[i] = [x0[i]; LANES];
+    }
+    let mut xs = vec![[[0.0; LANES]; D]; n];
+    let (mut sum_e2, mut steady_e2) = ([0.0f64; LANES], [0.0f64; LANES]);
+    for (k, yk) in y.iter().enumerate() {
+        if k > 0 && k >= steady_from {
+            steady_step_lanes(&f, &g_st, &mut x, yk, &mut steady_e2);
+        } else {
+            if k > 0 {
+                x = predict_lanes(&f, &x);
+            }
+            for l in 0..LANES {
+                let e = yk[l] - x[0][l];
+                let t = &plans[l].gains;
+                if k < onset[l] {
+                    for i in 0..D {
+                        x[i][l] += t.g[k][i] * e;
+                    }
+                    if k >= D {
+                        sum_e2[l] += e * e / t.s[k];
+                    }
+                } else {
+                    for i in 0..D {
+                        x[i][l] += t.g_st[i] * e;
+                    }
+                    steady_e2[l] += e * e;
+                }
+            }
+        }
+        xs[k] = x;
+    }
+    let sigma2: [Option<f64>; LANES] = std::array::from_fn(|l| {
+        let t = &plans[l].gains;
+        let mut e2 = sum_e2[l];
+        if t.onset < n {
+            e2 += steady_e2[l] / t.s_st;
+        }
+        log_likelihood(n.saturating_sub(D), e2, 0.0).map(|v| v.1)
+    });
+    // RTS, xs[k] holding x_k|k until this step makes it the smoothed state
+    for k in (0..n.saturating_sub(1)).rev() {
+        let xf = xs[k];
+        let xp = predict_lanes(&f, &xf);
+        let mut d = [[0.0; LANES]; D];
+        for i in 0..D {
+            for l in 0..LANES {
+                d[i][l] = xs[k + 1][i][l] - xp[i][l];
+            }
+        }
+        let mut acc = xf;
+        if k >= steady_from {
+            for i in 0..D {
+                for j in 0..D {
+                    for l in 0..LANES {
+                        acc[i][l] += c_st[i][j][l] * d[j][l];
+                    }
+                }
+            }
+        } else {
+            for (l, p) in plans.iter().enumerate() {
+                let c = if k < onset[l] { &p.c[k] } else { &p.c_st };
+                for i in 0..D {
+                    for j in 0..D {
+                        acc[i][l] += c[i][j] * d[j][l];
+                    }
+                }
+            }
+        }
+        xs[k] = acc;
+    }
+    (xs, sigma2)
+}
+
+avx2_dispatch! {
     /// [`kalman_tabled_generic`] in its AVX2 build where the CPU has it, otherwise baseline.
     fn kalman_tabled / kalman_tabled_avx2 => kalman_tabled_generic(
         y: &[[f64; LANES]],
@@ -1148,44 +1257,88 @@ fn smooth_splines_d<const D: usize>(
             .cmp(&class(b.0))
             .then(used_ll(a.1).total_cmp(&used_ll(b.1)))
     });
-    let mut runs: Vec<&[(usize, f64)]> = Vec::new();
-    let mut rest = finals.as_slice();
-    while let Some(&(k0, ll0)) = rest.first() {
-        let same = rest
-            .iter()
-            .take_while(|&&(k, ll)| {
-                complete[k0]
-                    && class(k) == class(k0)
-                    && used_ll(ll).to_bits() == used_ll(ll0).to_bits()
-            })
-            .count()
-            .max(1);
-        let (r, tail) = rest.split_at(same);
-        runs.push(r);
-        rest = tail;
-    }
-    let done: Vec<(usize, Option<Smoothed>)> = runs
+    // complete signals in groups of one length (their runs of one λ consecutive), each group
+    // with the plans of its own λ only, so that few plans are alive at a time
+    let planned: Vec<usize> = finals
+        .iter()
+        .map(|f| f.0)
+        .filter(|&k| complete[k])
+        .collect();
+    let ll_of: std::collections::HashMap<usize, f64> = finals.iter().copied().collect();
+    let mut done: Vec<(usize, Option<Smoothed>)> = groups_by(&planned, |k| pending[k].1.len())
         .par_iter()
-        .flat_map_iter(|run| {
-            let (k0, ll0) = run[0];
-            if !complete[k0] {
-                let (i, y, y0, scale) = &pending[k0];
-                return vec![(*i, finish::<D>(y, *y0, *scale, dt, ll0, settings))];
+        .flat_map_iter(|g| {
+            let n = pending[g[0]].1.len();
+            // one plan per distinct λ of the group, in the group's (λ-sorted) order
+            let mut plans: Vec<(u64, Option<SmootherPlan<D>>)> = Vec::new();
+            let mut which = Vec::with_capacity(g.len());
+            for &k in g.iter() {
+                let ll = used_ll(ll_of[&k]);
+                if plans.last().is_none_or(|p| p.0 != ll.to_bits()) {
+                    plans.push((ll.to_bits(), SmootherPlan::<D>::new(n, dt, 10f64.powf(ll))));
+                }
+                which.push(plans.len() - 1);
             }
-            let ll = used_ll(ll0);
-            let plan = SmootherPlan::<D>::new(pending[k0].1.len(), dt, 10f64.powf(ll));
-            run.iter()
-                .map(|&(k, _)| {
-                    let (i, y, y0, scale) = &pending[k];
-                    let r = plan
-                        .as_ref()
-                        .and_then(|p| p.apply(y, dt))
-                        .map(|(xs, sigma2)| smoothed_from(&xs, sigma2, *y0, *scale, dt, ll));
+            let finish_one = |(i, xs_s2): (usize, Option<(Vec<[f64; D]>, f64)>), k: usize| {
+                let (_, _, y0, scale) = &pending[k];
+                let ll = used_ll(ll_of[&k]);
+                (
+                    i,
+                    xs_s2.map(|(xs, s2)| smoothed_from(&xs, s2, *y0, *scale, dt, ll)),
+                )
+            };
+            let all_planned = plans.iter().all(|p| p.1.is_some());
+            let transient = plans
+                .iter()
+                .filter_map(|p| p.1.as_ref().map(|p| p.gains.onset))
+                .max()
+                .unwrap_or(n);
+            // lanes for full enough groups whose steps are mostly steady
+            if !all_planned || 2 * g.len() < LANES || 4 * transient > n {
+                return g
+                    .iter()
+                    .zip(&which)
+                    .map(|(&k, &w)| {
+                        let r = plans[w].1.as_ref().and_then(|p| p.apply(&pending[k].1, dt));
+                        finish_one((pending[k].0, r), k)
+                    })
+                    .collect::<Vec<_>>();
+            }
+            let ys: Vec<&[f64]> = g.iter().map(|&k| pending[k].1.as_slice()).collect();
+            let (mut y, _, _) = lanes_of::<D>(&ys);
+            // lanes beyond the group repeat its first signal (their results are unused)
+            for yk in &mut y {
+                for l in g.len()..LANES {
+                    yk[l] = yk[0];
+                }
+            }
+            let lane_plans: [&SmootherPlan<D>; LANES] = std::array::from_fn(|l| {
+                let w = which[l.min(g.len() - 1)];
+                plans[w].1.as_ref().expect("every plan of the group exists")
+            });
+            let (xs, sigma2) = apply_plans::<D>(&y, dt, lane_plans);
+            g.iter()
+                .enumerate()
+                .map(|(l, &k)| {
+                    let (i, _, y0, scale) = &pending[k];
+                    let ll = used_ll(ll_of[&k]);
+                    let r = sigma2[l].map(|s2| smoothed_from_lane(&xs, l, s2, *y0, *scale, dt, ll));
                     (*i, r)
                 })
-                .collect()
+                .collect::<Vec<_>>()
         })
         .collect();
+    // signals with a missing sample: the one-signal pass
+    done.extend(
+        finals
+            .par_iter()
+            .filter(|f| !complete[f.0])
+            .map(|&(k, ll0)| {
+                let (i, y, y0, scale) = &pending[k];
+                (*i, finish::<D>(y, *y0, *scale, dt, ll0, settings))
+            })
+            .collect::<Vec<_>>(),
+    );
     for (i, r) in done {
         out[i] = r;
     }
@@ -1246,6 +1399,40 @@ mod tests {
             }
             _ => panic!("{what}: one result is None, the other not"),
         }
+    }
+
+    #[test]
+    fn long_complete_signals_smoothed_in_lanes_give_what_one_at_a_time_gives_bit_for_bit() {
+        // 11 long signals of one length (a full group of lanes and a partial one, each its
+        // own λ, steady well before the end): the final pass runs in lanes
+        let sig: Vec<Vec<f64>> = (0..11)
+            .map(|i| {
+                signal(
+                    6000,
+                    40 + i,
+                    0.4 + 0.2 * i as f64,
+                    1e-3 * (1 + i % 4) as f64,
+                )
+            })
+            .collect();
+        let refs: Vec<&[f64]> = sig.iter().map(|v| v.as_slice()).collect();
+        let st = SplineSettings::default();
+        let many = smooth_splines(&refs, 0.01, &st);
+        for (i, y) in refs.iter().enumerate() {
+            assert_same(
+                &many[i],
+                &smooth_spline(y, 0.01, &st),
+                &format!("signal {i}"),
+            );
+        }
+        let n = refs[0].len();
+        let plan = SmootherPlan::<5>::new(
+            n,
+            0.01,
+            10f64.powf(many[0].as_ref().expect("smoothed").log_lambda),
+        )
+        .expect("plan");
+        assert!(4 * plan.gains.onset <= n, "the lanes' final pass is taken");
     }
 
     #[test]
