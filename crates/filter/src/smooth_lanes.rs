@@ -11,7 +11,9 @@
 //! of a step is skipped once every remaining lane is in the steady state. For signals
 //! without a missing sample the covariance half of a pass depends on λ and the length only:
 //! it is computed once per λ ([`GainTable`], 8 values of λ at a time) and shared, and the
-//! final smoothing pass of every λ comes from one [`SmootherPlan`].
+//! final smoothing pass of every λ comes from one [`SmootherPlan`], applied to 8 signals of
+//! one length at a time in lanes (each lane its own plan) where their steps are mostly
+//! steady.
 
 // the lane loops index several arrays by the lane (the shape the compiler vectorises)
 #![allow(clippy::needless_range_loop)]
