@@ -11,9 +11,8 @@
 //! of a step is skipped once every remaining lane is in the steady state. For signals
 //! without a missing sample the covariance half of a pass depends on λ and the length only:
 //! it is computed once per λ ([`GainTable`], 8 values of λ at a time) and shared, and the
-//! final smoothing pass of every λ comes from one [`SmootherPlan`], applied to 8 signals of
-//! one length at a time in lanes (each lane its own plan) where their steps are mostly
-//! steady.
+//! final smoothing pass of every λ comes from one [`SmootherPlan`], applied to up to 8
+//! signals of one length at a time in lanes (each lane its own plan).
 
 // the lane loops index several arrays by the lane (the shape the compiler vectorises)
 #![allow(clippy::needless_range_loop)]
@@ -1290,13 +1289,8 @@ fn smooth_splines_d<const D: usize>(
                 )
             };
             let all_planned = plans.iter().all(|p| p.1.is_some());
-            let transient = plans
-                .iter()
-                .filter_map(|p| p.1.as_ref().map(|p| p.gains.onset))
-                .max()
-                .unwrap_or(n);
-            // lanes for full enough groups whose steps are mostly steady
-            if !all_planned || 2 * g.len() < LANES || 4 * transient > n {
+            // lanes for groups that fill at least half of them
+            if !all_planned || 2 * g.len() < LANES {
                 return g
                     .iter()
                     .zip(&which)
@@ -1434,7 +1428,7 @@ mod tests {
             10f64.powf(many[0].as_ref().expect("smoothed").log_lambda),
         )
         .expect("plan");
-        assert!(4 * plan.gains.onset <= n, "the lanes' final pass is taken");
+        assert!(plan.gains.onset < n, "a steady state is reached");
     }
 
     #[test]
