@@ -1280,14 +1280,6 @@ fn smooth_splines_d<const D: usize>(
                 }
                 which.push(plans.len() - 1);
             }
-            let finish_one = |(i, xs_s2): (usize, Option<(Vec<[f64; D]>, f64)>), k: usize| {
-                let (_, _, y0, scale) = &pending[k];
-                let ll = used_ll(ll_of[&k]);
-                (
-                    i,
-                    xs_s2.map(|(xs, s2)| smoothed_from(&xs, s2, *y0, *scale, dt, ll)),
-                )
-            };
             let all_planned = plans.iter().all(|p| p.1.is_some());
             // lanes for groups that fill at least half of them
             if !all_planned || 2 * g.len() < LANES {
@@ -1295,8 +1287,14 @@ fn smooth_splines_d<const D: usize>(
                     .iter()
                     .zip(&which)
                     .map(|(&k, &w)| {
-                        let r = plans[w].1.as_ref().and_then(|p| p.apply(&pending[k].1, dt));
-                        finish_one((pending[k].0, r), k)
+                        let (i, y, y0, scale) = &pending[k];
+                        let ll = used_ll(ll_of[&k]);
+                        let r = plans[w]
+                            .1
+                            .as_ref()
+                            .and_then(|p| p.apply(y, dt))
+                            .map(|(xs, s2)| smoothed_from(&xs, s2, *y0, *scale, dt, ll));
+                        (*i, r)
                     })
                     .collect::<Vec<_>>();
             }
