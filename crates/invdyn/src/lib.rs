@@ -196,8 +196,9 @@ pub struct Workspace {
     tree: Option<TreePlan>,
     /// (driver row, first coordinate) of the body blocks the driver rows touch.
     drv_blocks: Vec<(usize, usize)>,
-    /// C_q's nonzero 3-blocks (`natcoord::JacobianPattern` order), scattered into `jac`,
-    /// whose other entries stay zero: forming C_q costs O(nonzeros), not O(m n).
+    /// C_q's nonzero 3-blocks (`natcoord::JacobianPattern` order). The tree elimination and
+    /// the residuals read them directly; the dense and null-space solvers get them scattered
+    /// into `jac`, whose other entries stay zero (O(nonzeros), not O(m n)).
     jvals: Vec<f64>,
 }
 
@@ -229,13 +230,10 @@ pub(crate) struct TreePlan {
     pub(crate) order: Vec<usize>,
     /// Per body, its 12 unknowns (column indices of Aᵀ: r < m constraint rows, m + d drivers).
     pub(crate) own: Vec<[usize; NB]>,
-    /// Per body, the already known columns that touch it: `known[known_ptr[b]..known_ptr[b+1]]`.
-    known_ptr: Vec<usize>,
-    known: Vec<usize>,
     /// (driver row, first coordinate) of every body block a driver row touches.
     pub(crate) drv_blocks: Vec<(usize, usize)>,
-    /// Per body, the same columns as 3-blocks of C_q's nonzero values (for the lanes, which
-    /// keep no dense C_q).
+    /// Per body, where its 12 × 12 matrix and its known columns (the children's joint rows and
+    /// drivers, solved before it) come from: 3-blocks of C_q's nonzero values, driver rows.
     pub(crate) gather: Vec<BodyGather>,
 }
 
@@ -255,8 +253,8 @@ pub(crate) struct BodyGather {
     pub(crate) own: Vec<Entry>,
     /// Own driver columns: (column 0..12, driver d).
     pub(crate) own_drivers: Vec<(usize, usize)>,
-    /// The known columns, in the order of `TreePlan::known`: constraint columns' 3-blocks
-    /// (column = the multiplier index), then the driver rows (driver d, multiplier m + d).
+    /// The known columns in increasing order: constraint columns' 3-blocks (column = the
+    /// multiplier index), then the driver rows (driver d, multiplier m + d).
     pub(crate) known: Vec<Entry>,
     pub(crate) known_drivers: Vec<usize>,
 }
@@ -393,20 +391,18 @@ impl TreePlan {
         Some(TreePlan {
             order,
             own,
-            known_ptr,
-            known,
             drv_blocks,
             gather,
         })
     }
 
-    /// Solves Aᵀ x = rhs (x: m + nd) with Aᵀ[i][k] = jac[k][i] (k < m), drv[k − m][i].
+    /// Solves Aᵀ x = rhs (x: m + nd) with Aᵀ[i][k] = C_q[k][i] (k < m, from C_q's nonzero
+    /// 3-blocks `jvals` through the plan's [`BodyGather`] lists), drv[k − m][i].
     #[allow(clippy::too_many_arguments)]
     fn solve(
         &self,
         n: usize,
         m: usize,
-        jac: &[f64],
         jvals: &[f64],
         drv: &[f64],
         rhs: &[f64],
@@ -422,27 +418,31 @@ impl TreePlan {
                     .flat_map(|&(d, o)| &drv[d * n + o..d * n + o + NB]),
             )
             .fold(0.0f64, |a, v| a.max(v.abs()));
-        let col = |k: usize, i: usize| {
-            if k < m {
-                jac[k * n + i]
-            } else {
-                drv[(k - m) * n + i]
-            }
-        };
         for &b in &self.order {
             let o = NB * b;
+            let g = &self.gather[b];
+            // r = rhs − (the known columns) x, column by column in increasing order
             let mut r = [0.0f64; NB];
-            for (i, ri) in r.iter_mut().enumerate() {
-                let mut s = rhs[o + i];
-                for &k in &self.known[self.known_ptr[b]..self.known_ptr[b + 1]] {
-                    s -= col(k, o + i) * x[k];
+            r.copy_from_slice(&rhs[o..o + NB]);
+            for e in &g.known {
+                for d in 0..3 {
+                    r[e.row + d] -= jvals[e.src + d] * x[e.col];
                 }
-                *ri = s;
+            }
+            for &d in &g.known_drivers {
+                for (ri, gv) in r.iter_mut().zip(&drv[d * n + o..d * n + o + NB]) {
+                    *ri -= gv * x[m + d];
+                }
             }
             let mut a = [[0.0f64; NB]; NB];
-            for (i, row) in a.iter_mut().enumerate() {
-                for (j, &k) in self.own[b].iter().enumerate() {
-                    row[j] = col(k, o + i);
+            for e in &g.own {
+                for d in 0..3 {
+                    a[e.row + d][e.col] = jvals[e.src + d];
+                }
+            }
+            for &(j, d) in &g.own_drivers {
+                for (row, gv) in a.iter_mut().zip(&drv[d * n + o..d * n + o + NB]) {
+                    row[j] = *gv;
                 }
             }
             let mut p = [0usize; NB];
@@ -574,22 +574,26 @@ pub fn inverse_dynamics_frame(
     let pos = max_abs(&ws.c);
     let pat = model.pattern();
     model.jacobian_sparse(q, &mut ws.jvals);
-    for r in 0..m {
-        for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
-            let s = pat.blocks[e];
-            ws.jac[r * n + s..r * n + s + 3].copy_from_slice(&ws.jvals[3 * e..3 * e + 3]);
+    // C_q dense only for the solvers that need it (the tree elimination and everything
+    // below read its nonzero 3-blocks)
+    if ws.tree.is_none() || settings.formulation == Formulation::NullSpace {
+        for r in 0..m {
+            for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
+                let s = pat.blocks[e];
+                ws.jac[r * n + s..r * n + s + 3].copy_from_slice(&ws.jvals[3 * e..3 * e + 3]);
+            }
         }
     }
     model.qd_rhs(q, qd, &mut ws.c);
     let (mut vel, mut acc) = (0.0f64, 0.0f64);
     for r in 0..m {
-        let row = &ws.jac[r * n..(r + 1) * n];
         let (mut v, mut a) = (0.0, 0.0);
         // only the row's nonzero 3-blocks
-        for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
-            for d in s..s + 3 {
-                v += row[d] * qd[d];
-                a += row[d] * qdd[d];
+        for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
+            let s = pat.blocks[e];
+            for (c, d) in ws.jvals[3 * e..3 * e + 3].iter().zip(s..s + 3) {
+                v += c * qd[d];
+                a += c * qdd[d];
             }
         }
         vel = vel.max(v.abs());
@@ -620,7 +624,6 @@ pub fn inverse_dynamics_frame(
                 if tree.solve(
                     n,
                     m,
-                    &ws.jac,
                     &ws.jvals,
                     &ws.drv,
                     &ws.rhs,
@@ -686,9 +689,9 @@ pub fn inverse_dynamics_frame(
     res.copy_from_slice(&ws.rhs);
     for r in 0..m {
         let lam = out.lambda[r];
-        for &s in &pat.blocks[pat.row_ptr[r]..pat.row_ptr[r + 1]] {
-            let row = &ws.jac[r * n + s..r * n + s + 3];
-            for (x, c) in res[s..s + 3].iter_mut().zip(row) {
+        for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
+            let s = pat.blocks[e];
+            for (x, c) in res[s..s + 3].iter_mut().zip(&ws.jvals[3 * e..3 * e + 3]) {
                 *x -= c * lam;
             }
         }
