@@ -733,13 +733,7 @@ pub(crate) fn smoothed_from<const D: usize>(
     dt: f64,
     log_lambda: f64,
 ) -> Smoothed {
-    Smoothed {
-        value: xs.iter().map(|x| y0 + scale * x[0]).collect(),
-        rate: xs.iter().map(|x| scale * x[1] / dt).collect(),
-        accel: xs.iter().map(|x| scale * x[2] / (dt * dt)).collect(),
-        log_lambda,
-        noise_sd: scale * sigma2.sqrt(),
-    }
+    smoothed_by(xs.len(), |k, i| xs[k][i], sigma2, y0, scale, dt, log_lambda)
 }
 
 /// [`smoothed_from`] of lane `l` of states kept lane by lane (`xs[k][i][l]`).
@@ -752,10 +746,31 @@ pub(crate) fn smoothed_from_lane<const D: usize, const L: usize>(
     dt: f64,
     log_lambda: f64,
 ) -> Smoothed {
+    smoothed_by(
+        xs.len(),
+        |k, i| xs[k][i][l],
+        sigma2,
+        y0,
+        scale,
+        dt,
+        log_lambda,
+    )
+}
+
+/// Value, rate and acceleration of n smoothed scaled states, state i of step k being `x(k, i)`.
+fn smoothed_by(
+    n: usize,
+    x: impl Fn(usize, usize) -> f64,
+    sigma2: f64,
+    y0: f64,
+    scale: f64,
+    dt: f64,
+    log_lambda: f64,
+) -> Smoothed {
     Smoothed {
-        value: xs.iter().map(|x| y0 + scale * x[0][l]).collect(),
-        rate: xs.iter().map(|x| scale * x[1][l] / dt).collect(),
-        accel: xs.iter().map(|x| scale * x[2][l] / (dt * dt)).collect(),
+        value: (0..n).map(|k| y0 + scale * x(k, 0)).collect(),
+        rate: (0..n).map(|k| scale * x(k, 1) / dt).collect(),
+        accel: (0..n).map(|k| scale * x(k, 2) / (dt * dt)).collect(),
         log_lambda,
         noise_sd: scale * sigma2.sqrt(),
     }
