@@ -259,13 +259,7 @@ fn a_trial_solved_in_lanes_equals_the_one_frame_solver_bit_for_bit() {
     let loads = tip_loads(model.body_index("B4").expect("B4"));
     let s = InvDynSettings::default();
     let mut noisy = (q.clone(), qd.clone(), qdd.clone());
-    let mut x = 0x2545_F491_4F6C_DD1Du64;
-    let mut e = || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut e = common::uniform(0x2545_F491_4F6C_DD1Du64);
     for v in noisy.0.iter_mut() {
         *v += 4e-3 * e();
     }

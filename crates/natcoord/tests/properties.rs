@@ -181,13 +181,7 @@ fn couple_generalised_force_has_the_requested_moment_and_no_resultant() {
 fn the_couple_is_solved_for_any_non_parallel_pair_and_refused_for_a_parallel_one() {
     // (|u|² + |v|²) y − u(u·y) − v(v·y) = T checked by substitution for u, v at angles
     // from 90° down to 1e-4 rad; v = c·u (exactly parallel) refused for every c
-    let mut x = 0x9E37_79B9_7F4A_7C15u64;
-    let mut r = || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut r = common::uniform(0x9E37_79B9_7F4A_7C15u64);
     for _ in 0..2000 {
         let u = [r(), r(), r()];
         let t = [r(), r(), r()];
