@@ -20,8 +20,7 @@ pub fn push_number(s: &mut String, v: f64) {
     }
     // integral (a cast and a comparison: `fract` is a libm call on baseline x86-64)
     if v.abs() < 1e15 && (v as i64) as f64 == v {
-        use std::fmt::Write as _;
-        let _ = write!(s, "{}", v as i64);
+        s.push_str(itoa::Buffer::new().format(v as i64));
         return;
     }
     let mut b = zmij::Buffer::new();

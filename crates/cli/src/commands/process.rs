@@ -268,6 +268,27 @@ pub struct Processed {
     pub notes: Vec<String>,
     /// Rate and frame count, units of the marker file.
     pub header: String,
+    /// Wall time of the command's phases, s: `read_model`, `read_trial` (and `read_truth`),
+    /// `processing`, `write_outputs` (and `plots`, written beside the tables), `report`.
+    pub timings: Vec<(String, f64)>,
+}
+
+/// The line of the summary with the wall time of each phase.
+fn wall_times(timings: &[(String, f64)]) -> String {
+    let of = |names: &[&str]| -> f64 {
+        timings
+            .iter()
+            .filter(|(n, _)| names.contains(&n.as_str()))
+            .map(|(_, t)| t)
+            .sum()
+    };
+    format!(
+        "wall time: reading {:.3} s, processing {:.3} s, writing {:.3} s, report {:.3} s",
+        of(&["read_model", "read_trial", "read_truth"]),
+        of(&["processing"]),
+        of(&["write_outputs"]),
+        of(&["report"]),
+    )
 }
 
 struct Progress {
@@ -399,9 +420,13 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let inputs: Vec<&Path> = input_paths.iter().map(|p| p.as_path()).collect();
 
     progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
+    let t_process = Instant::now();
     let outcome = process_trial(&model, &loaded.input, &settings)
         .map_err(cli::io::flat)
         .with_context(|| format!("processing {}", args.markers.display()))?;
+    // wall time of the whole processing (its stages overlap: the filtered-only branch runs
+    // beside the corrected one)
+    io_timings.push(("processing".into(), t_process.elapsed().as_secs_f64()));
     progress.done();
 
     progress.stage("writing tables");
@@ -510,6 +535,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     progress.done();
 
     progress.stage("report");
+    let t_report = Instant::now();
     let report_path = out.join("report.json");
     outputs.push(report_path.clone());
     let timings: Vec<serde_json::Value> = outcome
@@ -579,6 +605,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     // block so that long trials keep a small, readable file.
     let (head, end) = cli::report::pretty_around(&report, "frames")?;
     cli::io::write_text_parts(&report_path, &[&head, &frames_json, end], &inputs)?;
+    io_timings.push(("report".into(), t_report.elapsed().as_secs_f64()));
     progress.done();
 
     Ok(Processed {
@@ -587,6 +614,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         outputs,
         notes,
         header,
+        timings: io_timings,
     })
 }
 
@@ -622,8 +650,7 @@ pub fn summary(p: &Processed, out: &Path) -> String {
         sm["frames"],
         sm["dynamics_max_eom_residual"].as_f64().unwrap_or(f64::NAN),
     );
-    let total: f64 = o.timings.iter().map(|t| t.1).sum();
-    s += &format!("pipeline time: {:.3} s\n", total);
+    s += &format!("{}\n", wall_times(&p.timings));
     s += &format!(
         "wrote {} files into {} (report.json, frames.csv, kinematics.csv, joint_loads.csv, markers_corrected.trc, filtered_only/, plots/)\n",
         p.outputs.len(),
