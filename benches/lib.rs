@@ -260,7 +260,12 @@ impl Lanes {
     ) {
         let n = self.ws.n_coords();
         let b = n * projection::LANES;
-        let tol = projection::DEFAULT_RANK_TOLERANCE;
+        // every frame projected: the benchmark measures the projection (its rates are
+        // noisy, never consistent to rounding anyway)
+        let tol = projection::RateTolerances {
+            consistent: 0.0,
+            ..Default::default()
+        };
         for ((qf, v), a) in q.chunks(b).zip(qd.chunks_mut(b)).zip(qdd.chunks_mut(b)) {
             let r = &mut self.rates[..qf.len() / n];
             match self.build {

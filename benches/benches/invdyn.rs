@@ -8,7 +8,7 @@
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use invdyn::{inverse_dynamics, inverse_dynamics_frame, FrameDynamics, InvDynSettings, Workspace};
 use kinecon_benches::{chain_model, four_dof, measured, noisy_frames, rates, tile};
-use projection::{project_positions, project_rates, Metric, ProjectionSettings};
+use projection::{project_positions, project_rates, Metric, ProjectionSettings, RateTolerances};
 
 /// Consistent q, q̇, q̈ (frames × n) of a model from noisy starting frames.
 fn consistent(model: &natcoord::Model, q0: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -18,7 +18,14 @@ fn consistent(model: &natcoord::Model, q0: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f
     let mut q = q0.to_vec();
     project_positions(model, &metric, &settings, &mut q);
     let (mut qd, mut qdd) = rates(&q, n);
-    project_rates(model, &metric, &q, &mut qd, &mut qdd);
+    project_rates(
+        model,
+        &metric,
+        RateTolerances::default(),
+        &q,
+        &mut qd,
+        &mut qdd,
+    );
     (q, qd, qdd)
 }
 

@@ -245,6 +245,11 @@ fn bench(c: &mut Criterion) {
         })
     });
     let (mut v, mut a) = (bigv.clone(), biga.clone());
+    // every frame projected (the noisy rates are never consistent to rounding anyway)
+    let always = projection::RateTolerances {
+        consistent: 0.0,
+        ..Default::default()
+    };
     g.bench_function("rates_serial", |b| {
         let mut ws = Workspace::new(&model);
         b.iter(|| {
@@ -259,7 +264,9 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             v.copy_from_slice(&bigv);
             a.copy_from_slice(&biga);
-            black_box(project_rates(&model, &metric, &bigp, &mut v, &mut a))
+            black_box(project_rates(
+                &model, &metric, always, &bigp, &mut v, &mut a,
+            ))
         })
     });
     g.finish();

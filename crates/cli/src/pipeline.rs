@@ -354,28 +354,55 @@ fn smooth_all(
     smoother: &Smoother,
     names: &[String],
 ) -> Result<(Kinematics, Vec<ChannelSmoothing>), PipelineError> {
-    let frames = q.len() / n;
-    let channels: Vec<Vec<f64>> = (0..n).map(|k| column(q, n, k)).collect();
-    let mut out = Kinematics {
-        q: vec![f64::NAN; q.len()],
-        qd: vec![f64::NAN; q.len()],
-        qdd: vec![f64::NAN; q.len()],
-    };
-    let mut info = Vec::with_capacity(n);
+    let mut r = smooth_blocks(&[q], n, dt, rate, smoother, names)?;
+    Ok(r.remove(0))
+}
+
+/// [`smooth_all`] of several blocks (each frames × n, each smoothed on its own) in one call:
+/// the spline's searches then share their lanes, and blocks of one length the gain tables of
+/// that length (each channel's result is the one [`smooth_all`] gives for its block alone).
+fn smooth_blocks(
+    blocks: &[&[f64]],
+    n: usize,
+    dt: f64,
+    rate: f64,
+    smoother: &Smoother,
+    names: &[String],
+) -> Result<Vec<(Kinematics, Vec<ChannelSmoothing>)>, PipelineError> {
+    // channel k of block b is entry b·n + k
+    let channels: Vec<Vec<f64>> = blocks
+        .iter()
+        .flat_map(|q| (0..n).map(|k| column(q, n, k)))
+        .collect();
+    let mut outs: Vec<(Kinematics, Vec<ChannelSmoothing>)> = blocks
+        .iter()
+        .map(|q| {
+            (
+                Kinematics {
+                    q: vec![f64::NAN; q.len()],
+                    qd: vec![f64::NAN; q.len()],
+                    qdd: vec![f64::NAN; q.len()],
+                },
+                Vec::with_capacity(n),
+            )
+        })
+        .collect();
     match smoother {
         Smoother::Spline(s) => {
             // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
             // SIMD lanes, the groups in parallel
             let refs: Vec<&[f64]> = channels.iter().map(|c| c.as_slice()).collect();
             let res = filter::smooth_splines(&refs, dt, s);
-            for (k, r) in res.into_iter().enumerate() {
+            for (e, r) in res.into_iter().enumerate() {
+                let (b, k) = (e / n, e % n);
                 let Some(r) = r else {
                     return Err(PipelineError::TooShort {
-                        frames,
+                        frames: blocks[b].len() / n,
                         needed: 5,
                         why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
                     });
                 };
+                let (out, info) = &mut outs[b];
                 set_column(&mut out.q, n, k, &r.value);
                 set_column(&mut out.qd, n, k, &r.rate);
                 set_column(&mut out.qdd, n, k, &r.accel);
@@ -390,15 +417,17 @@ fn smooth_all(
             filter: fs,
             derivative,
         } => {
-            let outs = filter::filter_channels_parallel(&channels, rate, fs).map_err(|e| {
+            let filtered = filter::filter_channels_parallel(&channels, rate, fs).map_err(|e| {
                 PipelineError::Filter {
                     what: "coordinates".into(),
                     source: e,
                 }
             })?;
-            for (k, o) in outs.into_iter().enumerate() {
+            for (e, o) in filtered.into_iter().enumerate() {
+                let (b, k) = (e / n, e % n);
                 let d1 = deriv_nan(&o.signal, dt, 1, *derivative, &names[k])?;
                 let d2 = deriv_nan(&o.signal, dt, 2, *derivative, &names[k])?;
+                let (out, info) = &mut outs[b];
                 set_column(&mut out.q, n, k, &o.signal);
                 set_column(&mut out.qd, n, k, &d1);
                 set_column(&mut out.qdd, n, k, &d2);
@@ -410,7 +439,7 @@ fn smooth_all(
             }
         }
     }
-    Ok((out, info))
+    Ok(outs)
 }
 
 /// Derivative of a signal that may hold NaN runs: each finite segment separately.
@@ -845,21 +874,15 @@ fn corrected_chain(
                 let tb = settings.end_blend_s;
                 // the natural-coordinate spline of the IK result on an end segment only
                 let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
-                // both end segments smoothed side by side
-                let smooth_seg = |start: usize| {
-                    let part = &q[start * n..(start + seg) * n];
-                    smooth_all(part, n, dt, rate_hz, &settings.smoother, names).map(|r| r.0)
-                };
-                let (first, last) = if seg == frames {
-                    (smooth_seg(0)?, None)
+                // both end segments in one call (one length: they share the gain tables)
+                let part = |start: usize| &q[start * n..(start + seg) * n];
+                let parts: Vec<&[f64]> = if seg == frames {
+                    vec![part(0)]
                 } else {
-                    let (a, b) = rayon::join(|| smooth_seg(0), || smooth_seg(frames - seg));
-                    (a?, Some(b?))
+                    vec![part(0), part(frames - seg)]
                 };
-                for (start, kn) in [(0, Some(first)), (frames - seg, last)] {
-                    let Some(kn) = kn else {
-                        break;
-                    };
+                let ends = smooth_blocks(&parts, n, dt, rate_hz, &settings.smoother, names)?;
+                for (start, (kn, _)) in [0, frames - seg].into_iter().zip(ends) {
                     for g in 0..seg {
                         let f = start + g;
                         let t = f as f64 * dt;
@@ -904,6 +927,7 @@ fn corrected_chain(
     let rate_reports = projection::project_rates(
         model_used,
         &final_metric,
+        (&settings.projection).into(),
         &corrected.q,
         &mut corrected.qd,
         &mut corrected.qdd,

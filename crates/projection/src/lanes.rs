@@ -26,8 +26,10 @@
 //! run in another order), not bit for bit; they never depend on the thread count.
 
 use crate::metric::Metric;
-use crate::project::{linear_report, FrameReport, FrameStatus, RatesReport};
-use crate::settings::ProjectionSettings;
+use crate::project::{
+    already_consistent, consistent_report, linear_report, FrameReport, FrameStatus, RatesReport,
+};
+use crate::settings::{ProjectionSettings, RateTolerances};
 use crate::solver::SparseSymbolic;
 use natcoord::{Constraints, Model, NB};
 
@@ -255,6 +257,12 @@ impl LaneWorkspace {
     #[inline(always)]
     fn factor(&mut self, metric: &Metric, rank_tolerance: f64) -> [bool; LANES] {
         self.jacobian_at_q();
+        self.factor_jacobian(metric, rank_tolerance)
+    }
+
+    /// [`LaneWorkspace::factor`] with the C_q already evaluated (`jacobian_at_q`).
+    #[inline(always)]
+    fn factor_jacobian(&mut self, metric: &Metric, rank_tolerance: f64) -> [bool; LANES] {
         let sym = &self.sym;
         let m = self.m;
         // ---- Y per pair
@@ -670,14 +678,16 @@ fn position_lanes(
 
 /// Velocity then acceleration projection (eq. 21, 22) of up to [`LANES`] frames at once,
 /// one factorisation per frame; the same results and statuses as
-/// [`project_rates_frame`](crate::project_rates_frame), lane by lane.
+/// [`project_rates_frame_with`](crate::project_rates_frame_with), lane by lane (frames
+/// already consistent to `tol.consistent` left as they are; nothing is factored when all
+/// of them are).
 ///
 /// # Panics
 /// If `reports.len()` is 0 or more than [`LANES`], or a slice is shorter than k × n.
 #[allow(clippy::too_many_arguments)]
 pub fn project_rates_lanes(
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
@@ -690,10 +700,10 @@ pub fn project_rates_lanes(
         // SAFETY: `rates_lanes_avx2` only requires AVX2 and FMA, detected just now; its body
         // is safe Rust.
         unsafe {
-            return rates_lanes_avx2(metric, rank_tolerance, q, qd, qdd, reports, ws);
+            return rates_lanes_avx2(metric, tol, q, qd, qdd, reports, ws);
         }
     }
-    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
 }
 
 /// [`project_rates_lanes`] always in the baseline build (see
@@ -701,14 +711,14 @@ pub fn project_rates_lanes(
 #[allow(clippy::too_many_arguments)]
 pub fn project_rates_lanes_baseline(
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
     reports: &mut [RatesReport],
     ws: &mut LaneWorkspace,
 ) {
-    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
 }
 
 /// [`rates_lanes`] compiled for AVX2 + FMA (selected at run time).
@@ -717,21 +727,21 @@ pub fn project_rates_lanes_baseline(
 #[allow(clippy::too_many_arguments)]
 fn rates_lanes_avx2(
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
     reports: &mut [RatesReport],
     ws: &mut LaneWorkspace,
 ) {
-    rates_lanes(metric, rank_tolerance, q, qd, qdd, reports, ws)
+    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn rates_lanes(
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
@@ -762,7 +772,32 @@ fn rates_lanes(
     if !valid.iter().any(|&v| v) {
         return;
     }
-    let ok = ws.factor(metric, rank_tolerance);
+    // the residuals of the given rates (C_q without G): consistent lanes are left as they
+    // are; the velocity residual stays in `rhs` for the correction
+    ws.jacobian_at_q();
+    ws.eval_qd();
+    ws.jacobian_mul(Vector::Qdd);
+    sub_qd(ws);
+    let mut ab = [0.0; LANES];
+    for l in 0..k {
+        ab[l] = lane_max_abs(&ws.rhs, l);
+    }
+    ws.jacobian_mul(Vector::Qd);
+    let mut vb = [0.0; LANES];
+    for l in 0..k {
+        vb[l] = lane_max_abs(&ws.rhs, l);
+        if valid[l] && already_consistent(vb[l], ab[l], tol.consistent) {
+            reports[l] = RatesReport {
+                velocity: consistent_report(vb[l]),
+                acceleration: consistent_report(ab[l]),
+            };
+            valid[l] = false;
+        }
+    }
+    if !valid.iter().any(|&v| v) {
+        return;
+    }
+    let ok = ws.factor_jacobian(metric, tol.rank);
     for l in 0..k {
         if valid[l] && !ok[l] {
             reports[l] = both(FrameReport::bad(FrameStatus::RankDeficient, f64::NAN));
@@ -772,9 +807,7 @@ fn rates_lanes(
     if !valid.iter().any(|&v| v) {
         return;
     }
-    // velocities (eq. 21)
-    ws.jacobian_mul(Vector::Qd);
-    let vb: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
+    // velocities (eq. 21): rhs = C_q q̇
     ws.correct(Vector::Qd, valid);
     ws.jacobian_mul(Vector::Qd);
     let mut vel = [None; LANES];
@@ -787,7 +820,9 @@ fn rates_lanes(
     ws.eval_qd();
     ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
-    let ab: Vec<f64> = (0..k).map(|l| lane_max_abs(&ws.rhs, l)).collect();
+    for l in 0..k {
+        ab[l] = lane_max_abs(&ws.rhs, l);
+    }
     ws.correct(Vector::Qdd, valid);
     ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);

@@ -20,7 +20,10 @@
 //!
 //! The rate corrections are exact (one linear solve each, sharing one factorisation of G at
 //! the projected q: [`project_rates`]). Each is the W-orthogonal projection of the given rate
-//! onto the affine set of admissible rates. The position iteration is the paper's: each
+//! onto the affine set of admissible rates. A frame whose rates already satisfy both
+//! equations to [`RateTolerances::consistent`] (max|C_q q̇| and max|C_q q̈ − Q_d| ≤ 10⁻¹²
+//! by default: rounding level) is left as it is, with 0 iterations and nothing factored —
+//! as a position already within ε takes no Newton step. The position iteration is the paper's: each
 //! step is W-orthogonal to the tangent space at its starting point, so the total correction
 //! q* − q_m is W-orthogonal to the tangent space at q* up to terms of second order in
 //! |q* − q_m| (the closest point of the manifold is reached only to that order).
@@ -80,8 +83,8 @@ pub use project::{
     try_project_rates, FrameReport, FrameStatus, RatesReport, FRAMES_PER_TASK,
 };
 pub use settings::{
-    MetricKind, ProjectionSettings, DEFAULT_CHORD_STEPS, DEFAULT_ELL,
+    MetricKind, ProjectionSettings, RateTolerances, DEFAULT_CHORD_STEPS, DEFAULT_ELL,
     DEFAULT_MARKER_REGULARIZATION, DEFAULT_MAX_ITERATIONS, DEFAULT_RANK_TOLERANCE,
-    DEFAULT_TOLERANCE,
+    DEFAULT_RATE_TOLERANCE, DEFAULT_TOLERANCE,
 };
 pub use solver::{DenseSolver, Solver, SparseSolver, SparseSymbolic, Workspace};

@@ -4,7 +4,7 @@
 use crate::error::ProjectionError;
 use crate::lanes::{project_position_lanes, project_rates_lanes, LaneWorkspace, LANES};
 use crate::metric::Metric;
-use crate::settings::{ProjectionSettings, DEFAULT_RANK_TOLERANCE};
+use crate::settings::{ProjectionSettings, RateTolerances, DEFAULT_RANK_TOLERANCE};
 use crate::solver::{Solver, SparseSolver, Workspace};
 use natcoord::{Constraints, Model};
 use rayon::prelude::*;
@@ -302,14 +302,32 @@ where
     acceleration_step(c, solver, q, qd, qdd, ws)
 }
 
+/// The report of a rate left as it is: already consistent to the rate tolerance.
+pub(crate) fn consistent_report(residual: f64) -> FrameReport {
+    FrameReport {
+        status: FrameStatus::Converged,
+        iterations: 0,
+        max_violation_before: residual,
+        max_violation_after: residual,
+    }
+}
+
+/// Whether a frame's rates, with residuals max|C_q q̇| = `v` and max|C_q q̈ − Q_d| = `a`,
+/// are left as they are (NaN residuals never are).
+#[inline]
+pub(crate) fn already_consistent(v: f64, a: f64, tol: f64) -> bool {
+    v <= tol && a <= tol
+}
+
 /// Velocity then acceleration projection of one frame with one factorisation:
-/// q̇* by eq. 21, then q̈* by eq. 22 with Q_d(q, q̇*).
+/// q̇* by eq. 21, then q̈* by eq. 22 with Q_d(q, q̇*). A frame whose rates already satisfy
+/// both equations to `tol.consistent` is left as it is (0 iterations, nothing factored).
 #[allow(clippy::too_many_arguments)]
 pub fn project_rates_frame_with<C, S>(
     c: &C,
     solver: &S,
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
@@ -325,13 +343,31 @@ where
         velocity: r,
         acceleration: r,
     };
-    if !all_finite(qd) || !all_finite(qdd) {
+    if !all_finite(qd) || !all_finite(qdd) || !all_finite(q) {
         return bad(FrameReport::bad(FrameStatus::NonFinite, f64::NAN));
     }
-    if let Some(r) = factor_for_rates(c, solver, metric, q, rank_tolerance, ws) {
-        return bad(r);
+    // the residuals of the given rates (C_q without G); the velocity residual stays in
+    // `ws.rhs` for the correction
+    solver.jacobian(c, q, ws);
+    c.qd_rhs(q, qd, &mut ws.tmp_m);
+    solver.jacobian_mul(ws, qdd);
+    subtract_qd(ws);
+    let a = max_abs(&ws.rhs);
+    solver.jacobian_mul(ws, qd);
+    let v = max_abs(&ws.rhs);
+    if already_consistent(v, a, tol.consistent) {
+        return RatesReport {
+            velocity: consistent_report(v),
+            acceleration: consistent_report(a),
+        };
     }
-    let velocity = velocity_step::<C, S>(solver, qd, ws);
+    if !solver.factor_jacobian(c, metric, tol.rank, ws) {
+        return bad(FrameReport::bad(FrameStatus::RankDeficient, f64::NAN));
+    }
+    // velocity (eq. 21), rhs = C_q q̇
+    solver.correct(ws, qd);
+    solver.jacobian_mul(ws, qd);
+    let velocity = linear_report(v, max_abs(&ws.rhs));
     let acceleration = acceleration_step(c, solver, q, qd, qdd, ws);
     RatesReport {
         velocity,
@@ -393,7 +429,8 @@ pub fn project_acceleration_frame(
     )
 }
 
-/// One frame of velocity + acceleration projection sharing one factorisation.
+/// One frame of velocity + acceleration projection sharing one factorisation, with the
+/// default tolerances ([`RateTolerances::default`]).
 pub fn project_rates_frame(
     model: &Model,
     metric: &Metric,
@@ -406,7 +443,7 @@ pub fn project_rates_frame(
         model,
         &SparseSolver,
         metric,
-        DEFAULT_RANK_TOLERANCE,
+        RateTolerances::default(),
         q,
         qd,
         qdd,
@@ -614,13 +651,16 @@ pub fn project_accelerations(
 }
 
 /// Velocity then acceleration projection of every frame sharing one factorisation per
-/// frame, in parallel, [`LANES`] frames at a time in SIMD lanes ([`crate::lanes`]).
+/// frame, in parallel, [`LANES`] frames at a time in SIMD lanes ([`crate::lanes`]). Frames
+/// already consistent to `tol.consistent` are left as they are
+/// ([`project_rates_frame_with`]).
 ///
 /// # Panics
 /// On mismatched lengths (see [`try_project_rates`]).
 pub fn project_rates(
     model: &Model,
     metric: &Metric,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
@@ -647,7 +687,7 @@ pub fn project_rates(
                     .zip(qc.chunks(b))
                     .zip(rc.chunks_mut(LANES))
                 {
-                    project_rates_lanes(metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rep, ws);
+                    project_rates_lanes(metric, tol, qf, v, a, rep, ws);
                 }
             },
         );
@@ -659,7 +699,7 @@ pub fn try_project_rates<C, S>(
     c: &C,
     solver: &S,
     metric: &Metric,
-    rank_tolerance: f64,
+    tol: RateTolerances,
     q: &[f64],
     qd: &mut [f64],
     qdd: &mut [f64],
@@ -685,8 +725,7 @@ where
                     .zip(qc.chunks(n))
                     .zip(rc.iter_mut())
                 {
-                    *rep =
-                        project_rates_frame_with(c, solver, metric, rank_tolerance, qf, v, a, ws);
+                    *rep = project_rates_frame_with(c, solver, metric, tol, qf, v, a, ws);
                 }
             },
         );

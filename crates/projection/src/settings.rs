@@ -12,6 +12,11 @@ pub const DEFAULT_MAX_ITERATIONS: usize = 20;
 /// component outside the span of the others, measured in the metric W⁻¹, is below
 /// √rank_tolerance = 10⁻⁶ of its length).
 pub const DEFAULT_RANK_TOLERANCE: f64 = 1e-12;
+/// Default consistency tolerance of the rate projections (see
+/// [`ProjectionSettings::rate_tolerance`]): rounding level. Rates that come out consistent
+/// by construction (the joint-angle sequence's forward kinematics) have residuals of
+/// ≈ 1e-15 (velocity) and 1e-13 (acceleration) on the 6001-frame benchmark trial.
+pub const DEFAULT_RATE_TOLERANCE: f64 = 1e-12;
 /// Default number of chord corrections per Newton step (see
 /// [`ProjectionSettings::chord_steps`]).
 pub const DEFAULT_CHORD_STEPS: usize = 2;
@@ -124,8 +129,8 @@ impl MetricKind {
     }
 }
 
-/// Settings of the position projection (the rate projections use `metric` and
-/// `rank_tolerance` only).
+/// Settings of the position projection (the rate projections use `metric`,
+/// `rank_tolerance` and `rate_tolerance` only).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ProjectionSettings {
@@ -146,6 +151,40 @@ pub struct ProjectionSettings {
     /// Relative pivot tolerance of the factorisation of C_q W⁻¹ C_qᵀ (default 1e-12, see
     /// [`DEFAULT_RANK_TOLERANCE`]).
     pub rank_tolerance: f64,
+    /// The rate projections (eq. 21, 22) leave a frame as it is (0 iterations, nothing
+    /// factored) when its rates already satisfy both equations: max|C_q q̇| ≤ rate_tolerance
+    /// and max|C_q q̈ − Q_d| ≤ rate_tolerance (constraint units per s and per s²; default
+    /// [`DEFAULT_RATE_TOLERANCE`] = 1e-12, rounding level). Otherwise both are projected.
+    /// 0 projects every frame with a non-zero residual.
+    pub rate_tolerance: f64,
+}
+
+/// The tolerances of the rate projections (eq. 21, 22), from [`ProjectionSettings`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RateTolerances {
+    /// Relative pivot tolerance of the factorisation ([`ProjectionSettings::rank_tolerance`]).
+    pub rank: f64,
+    /// Frames already consistent to this are left as they are
+    /// ([`ProjectionSettings::rate_tolerance`]).
+    pub consistent: f64,
+}
+
+impl Default for RateTolerances {
+    fn default() -> Self {
+        RateTolerances {
+            rank: DEFAULT_RANK_TOLERANCE,
+            consistent: DEFAULT_RATE_TOLERANCE,
+        }
+    }
+}
+
+impl From<&ProjectionSettings> for RateTolerances {
+    fn from(s: &ProjectionSettings) -> Self {
+        RateTolerances {
+            rank: s.rank_tolerance,
+            consistent: s.rate_tolerance,
+        }
+    }
 }
 
 impl Default for ProjectionSettings {
@@ -156,6 +195,7 @@ impl Default for ProjectionSettings {
             max_iterations: DEFAULT_MAX_ITERATIONS,
             chord_steps: DEFAULT_CHORD_STEPS,
             rank_tolerance: DEFAULT_RANK_TOLERANCE,
+            rate_tolerance: DEFAULT_RATE_TOLERANCE,
         }
     }
 }
@@ -182,6 +222,12 @@ impl ProjectionSettings {
             return Err(ProjectionError::InvalidSetting {
                 field: "rank_tolerance",
                 message: format!("must be in (0, 1) (got {})", self.rank_tolerance),
+            });
+        }
+        if !(self.rate_tolerance.is_finite() && self.rate_tolerance >= 0.0) {
+            return Err(ProjectionError::InvalidSetting {
+                field: "rate_tolerance",
+                message: format!("must be finite and ≥ 0 (got {})", self.rate_tolerance),
             });
         }
         self.metric.validate()

@@ -110,9 +110,25 @@ pub trait Solver<C: Constraints + ?Sized>: Sync {
         q: &[f64],
         rank_tolerance: f64,
         ws: &mut Workspace,
+    ) -> bool {
+        self.jacobian(c, q, ws);
+        self.factor_jacobian(c, metric, rank_tolerance, ws)
+    }
+
+    /// Evaluates C_q at q into `ws` (for [`Solver::jacobian_mul`]) without factoring G:
+    /// the residuals of a frame that may need no correction.
+    fn jacobian(&self, c: &C, q: &[f64], ws: &mut Workspace);
+
+    /// [`Solver::factor`] with the C_q of the last [`Solver::jacobian`].
+    fn factor_jacobian(
+        &self,
+        c: &C,
+        metric: &Metric,
+        rank_tolerance: f64,
+        ws: &mut Workspace,
     ) -> bool;
 
-    /// `ws.rhs` ← C_q x, with the C_q of the last `factor`.
+    /// `ws.rhs` ← C_q x, with the C_q of the last `factor` or `jacobian`.
     fn jacobian_mul(&self, ws: &mut Workspace, x: &[f64]);
 
     /// x ← x − W⁻¹C_qᵀ G⁻¹ r with r = `ws.rhs` (overwritten by λ = G⁻¹ r), using the last
@@ -147,17 +163,15 @@ impl<C: Constraints + ?Sized> Solver<C> for DenseSolver {
         ws
     }
 
-    fn factor(
+    fn factor_jacobian(
         &self,
         c: &C,
         metric: &Metric,
-        q: &[f64],
         rank_tolerance: f64,
         ws: &mut Workspace,
     ) -> bool {
         let (n, m) = (c.n_coords(), c.n_constraints());
         check_dims(n, m, metric, ws);
-        c.jacobian(q, &mut ws.jac);
         for r in 0..m {
             metric.apply_winv(&ws.jac[r * n..(r + 1) * n], &mut ws.y[r * n..(r + 1) * n]);
         }
@@ -191,6 +205,18 @@ impl<C: Constraints + ?Sized> Solver<C> for DenseSolver {
             let l = ws.g[i * m + i];
             l.is_finite() && l * l > rank_tolerance * ws.gdiag[i]
         })
+    }
+
+    fn jacobian(&self, c: &C, q: &[f64], ws: &mut Workspace) {
+        assert!(
+            ws.n == c.n_coords() && ws.m == c.n_constraints(),
+            "projection: workspace ({}×{}) does not match the constraints ({}×{})",
+            ws.m,
+            ws.n,
+            c.n_constraints(),
+            c.n_coords()
+        );
+        c.jacobian(q, &mut ws.jac);
     }
 
     fn jacobian_mul(&self, ws: &mut Workspace, x: &[f64]) {
@@ -532,6 +558,23 @@ fn sym_of(sym: &Option<SparseSymbolic>) -> &SparseSymbolic {
     }
 }
 
+/// C_q at q by the constant-Hessian plan, as the row–body 12-vectors of the symbolic
+/// analysis (the structurally zero slots were zeroed when the workspace was made).
+fn sparse_jacobian(sym: &SparseSymbolic, q: &[f64], cv: &mut [f64]) {
+    for t in 0..sym.tgt_off.len() {
+        let mut v = sym.tgt_const[t];
+        for k in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
+            let (a, s) = (sym.term_coef[k], sym.term_src[k]);
+            let x = &q[s..s + 3];
+            v[0] += a * x[0];
+            v[1] += a * x[1];
+            v[2] += a * x[2];
+        }
+        let o = sym.tgt_off[t];
+        cv[o..o + 3].copy_from_slice(&v);
+    }
+}
+
 impl Solver<Model> for SparseSolver {
     fn workspace(&self, c: &Model) -> Workspace {
         let (n, m) = (c.n_coords(), c.n_constraints());
@@ -543,11 +586,10 @@ impl Solver<Model> for SparseSolver {
         ws
     }
 
-    fn factor(
+    fn factor_jacobian(
         &self,
         c: &Model,
         metric: &Metric,
-        q: &[f64],
         rank_tolerance: f64,
         ws: &mut Workspace,
     ) -> bool {
@@ -564,22 +606,6 @@ impl Solver<Model> for SparseSolver {
             sym.n == n && sym.m == m,
             "projection: workspace analysed for another model"
         );
-        let q = &q[..n];
-        // ---- C_q by the constant-Hessian plan (3-blocks of the row–body 12-vectors; the
-        // structurally zero slots were zeroed when the workspace was made).
-        let cv = &mut ws.jvals;
-        for t in 0..sym.tgt_off.len() {
-            let mut v = sym.tgt_const[t];
-            for k in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
-                let (a, s) = (sym.term_coef[k], sym.term_src[k]);
-                let x = &q[s..s + 3];
-                v[0] += a * x[0];
-                v[1] += a * x[1];
-                v[2] += a * x[2];
-            }
-            let o = sym.tgt_off[t];
-            cv[o..o + 3].copy_from_slice(&v);
-        }
         let cv = &ws.jvals;
         // ---- Y = W⁻¹ C_qᵀ per pair; `diag` stays true when every W⁻¹ block maps each 3-block
         // onto itself (identity, diagonal K_b): then y has the sparsity of c.
@@ -669,6 +695,18 @@ impl Solver<Model> for SparseSolver {
             dinv[i] = 1.0 / l;
         }
         true
+    }
+
+    fn jacobian(&self, c: &Model, q: &[f64], ws: &mut Workspace) {
+        let n = c.n_coords();
+        let Some(sym) = ws.sym.as_ref() else {
+            panic!("projection: workspace not created by SparseSolver::workspace");
+        };
+        assert!(
+            sym.n == n && sym.m == c.n_constraints(),
+            "projection: workspace analysed for another model"
+        );
+        sparse_jacobian(sym, &q[..n], &mut ws.jvals);
     }
 
     fn jacobian_mul(&self, ws: &mut Workspace, x: &[f64]) {

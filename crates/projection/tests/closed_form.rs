@@ -154,11 +154,40 @@ fn circle_velocity_and_acceleration_projection_closed_form() {
         2.0 * wd * tang[1] - 2.0 * w * w * rad[1],
     ];
     let (mut qd, mut qdd) = (qd_true.to_vec(), qdd_true.to_vec());
+    // the exact rates are consistent: left as they are (projected with tolerance 0)
+    for (tol, iterations) in [(1e-12, 0), (0.0, 1)] {
+        let (mut qd, mut qdd) = (qd_true.to_vec(), qdd_true.to_vec());
+        let rep = project_rates_frame_with(
+            &c,
+            &DenseSolver,
+            &metric,
+            RateTolerances {
+                rank: 1e-12,
+                consistent: tol,
+            },
+            &q,
+            &mut qd,
+            &mut qdd,
+            &mut ws,
+        );
+        assert!(rep.velocity.is_ok() && rep.acceleration.is_ok());
+        assert_eq!(rep.velocity.iterations, iterations);
+        assert_eq!(rep.acceleration.iterations, iterations);
+        if iterations == 0 {
+            assert_eq!(
+                (qd.as_slice(), qdd.as_slice()),
+                (&qd_true[..], &qdd_true[..])
+            );
+        }
+    }
     let rep = project_rates_frame_with(
         &c,
         &DenseSolver,
         &metric,
-        1e-12,
+        RateTolerances {
+            rank: 1e-12,
+            consistent: 0.0,
+        },
         &q,
         &mut qd,
         &mut qdd,
@@ -176,7 +205,7 @@ fn circle_velocity_and_acceleration_projection_closed_form() {
         &c,
         &DenseSolver,
         &metric,
-        1e-12,
+        RateTolerances::default(),
         &q,
         &mut qd,
         &mut qdd,

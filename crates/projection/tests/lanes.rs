@@ -71,7 +71,7 @@ fn lanes_equal_the_one_frame_solver_for_every_metric() {
             .zip(a4.chunks_mut(b))
             .zip(rr4.chunks_mut(LANES))
         {
-            project_rates_lanes(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, r, &mut lw);
+            project_rates_lanes(&metric, RateTolerances::default(), qf, v, a, r, &mut lw);
         }
         for (x, y) in rr1.iter().zip(&rr4) {
             assert_eq!(x.velocity.status, y.velocity.status);
@@ -86,6 +86,110 @@ fn lanes_equal_the_one_frame_solver_for_every_metric() {
             dv < 1e-10 && da < 1e-9,
             "{kind:?}: rates differ by {dv:e}, {da:e}"
         );
+    }
+}
+
+#[test]
+fn consistent_rates_are_left_as_they_are_and_the_others_projected() {
+    // A batch mixing frames whose rates are consistent (already projected once) with
+    // frames whose rates are not: the consistent ones come back bit for bit with 0
+    // iterations, in the lanes and in the one-frame solver; the others are projected
+    // exactly as with a zero tolerance.
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.004, 31);
+    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
+    let s = ProjectionSettings::default();
+    let mut q = q0[..LANES * N].to_vec();
+    project_positions(&model, &metric, &s, &mut q);
+    let noisy_v: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
+    let noisy_a: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
+    let always = RateTolerances {
+        consistent: 0.0,
+        ..Default::default()
+    };
+    let (mut cv, mut ca) = (noisy_v.clone(), noisy_a.clone());
+    project_rates(&model, &metric, always, &q, &mut cv, &mut ca);
+    // even lanes consistent, odd lanes noisy
+    let mut v0 = noisy_v.clone();
+    let mut a0 = noisy_a.clone();
+    for l in (0..LANES).step_by(2) {
+        let r = l * N..(l + 1) * N;
+        v0[r.clone()].copy_from_slice(&cv[r.clone()]);
+        a0[r.clone()].copy_from_slice(&ca[r]);
+    }
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let bad = FrameReport {
+        status: FrameStatus::NonFinite,
+        iterations: 0,
+        max_violation_before: 0.0,
+        max_violation_after: 0.0,
+    };
+    let rep0 = RatesReport {
+        velocity: bad,
+        acceleration: bad,
+    };
+    for tol in [RateTolerances::default(), always] {
+        let mut lw = LaneWorkspace::new(&model);
+        let (mut v, mut a) = (v0.clone(), a0.clone());
+        let mut r = vec![rep0; LANES];
+        project_rates_lanes(&metric, tol, &q, &mut v, &mut a, &mut r, &mut lw);
+        let mut ws = Workspace::new(&model);
+        for l in 0..LANES {
+            let f = l * N..(l + 1) * N;
+            let (mut v1, mut a1) = (v0[f.clone()].to_vec(), a0[f.clone()].to_vec());
+            let r1 = project_rates_frame_with(
+                &model,
+                &SparseSolver,
+                &metric,
+                tol,
+                &q[f.clone()],
+                &mut v1,
+                &mut a1,
+                &mut ws,
+            );
+            let skipped = l % 2 == 0 && tol.consistent > 0.0;
+            for rep in [r[l], r1] {
+                assert_eq!(rep.velocity.status, FrameStatus::Converged, "lane {l}");
+                assert_eq!(rep.velocity.iterations, if skipped { 0 } else { 1 });
+                assert_eq!(rep.acceleration.iterations, if skipped { 0 } else { 1 });
+                assert!(rep.velocity.max_violation_after < 1e-12);
+                assert!(rep.acceleration.max_violation_after < 1e-11);
+            }
+            if skipped {
+                assert_eq!(
+                    bits(&v[f.clone()]),
+                    bits(&v0[f.clone()]),
+                    "lane {l} untouched"
+                );
+                assert_eq!(bits(&a[f.clone()]), bits(&a0[f.clone()]));
+                assert_eq!(bits(&v1), bits(&v0[f.clone()]));
+                assert_eq!(bits(&a1), bits(&a0[f.clone()]));
+                assert!(r[l].velocity.max_violation_before < 1e-13);
+                assert_eq!(
+                    r[l].velocity.max_violation_before,
+                    r[l].velocity.max_violation_after
+                );
+            } else if l % 2 == 1 {
+                assert!(
+                    r[l].velocity.max_violation_before > 1e-3,
+                    "lane {l} was noisy"
+                );
+            }
+            // lanes and one frame agree to rounding
+            let d = v[f.clone()]
+                .iter()
+                .zip(&v1)
+                .chain(a[f.clone()].iter().zip(&a1))
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(d < 1e-9, "lane {l}: {d:e}");
+        }
+        // the projected (odd) lanes are those of the batch projected with tolerance 0
+        for l in (1..LANES).step_by(2) {
+            let f = l * N..(l + 1) * N;
+            assert_eq!(bits(&v[f.clone()]), bits(&cv[f.clone()]), "lane {l}");
+            assert_eq!(bits(&a[f.clone()]), bits(&ca[f]));
+        }
     }
 }
 
@@ -174,9 +278,9 @@ fn the_avx2_and_baseline_builds_agree_bit_for_bit() {
             .zip(rr.chunks_mut(LANES))
         {
             if baseline {
-                project_rates_lanes_baseline(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rb, lw);
+                project_rates_lanes_baseline(&metric, RateTolerances::default(), qf, v, a, rb, lw);
             } else {
-                project_rates_lanes(&metric, DEFAULT_RANK_TOLERANCE, qf, v, a, rb, lw);
+                project_rates_lanes(&metric, RateTolerances::default(), qf, v, a, rb, lw);
             }
         }
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();

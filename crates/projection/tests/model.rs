@@ -194,7 +194,7 @@ fn rates_of_noisy_data_satisfy_the_rate_constraints_exactly() {
             .all(|r| r.is_ok()));
         // combined and separate rate projections give the same result
         let (mut v1, mut a1) = (qd.clone(), qdd.clone());
-        let reps = project_rates(&model, &metric, &qp, &mut v1, &mut a1);
+        let reps = project_rates(&model, &metric, Default::default(), &qp, &mut v1, &mut a1);
         let mut v2 = qd.clone();
         let rv = project_velocities(&model, &metric, &qp, &mut v2);
         let mut a2 = qdd.clone();
@@ -289,12 +289,12 @@ fn bad_frames_get_their_status_and_do_not_stop_the_others() {
         let mut q = q0.clone();
         let reps = project_positions(&model, &metric, &s1, &mut q);
         assert_eq!(reps[0].status, FrameStatus::MaxIterations);
-        // rates at a singular or non-finite configuration
-        let mut qd = vec![0.0; frames * N];
-        let mut qdd = vec![0.0; frames * N];
+        // rates that need a projection at a singular or non-finite configuration
+        let mut qd = vec![0.1; frames * N];
+        let mut qdd = vec![1.0; frames * N];
         let mut qp = q0.clone();
         project_positions(&model, &metric, &s, &mut qp);
-        let r = project_rates(&model, &metric, &qp, &mut qd, &mut qdd);
+        let r = project_rates(&model, &metric, Default::default(), &qp, &mut qd, &mut qdd);
         assert_eq!(r[10].velocity.status, FrameStatus::NonFinite);
         assert_eq!(r[20].acceleration.status, FrameStatus::RankDeficient);
         assert!(r[0].velocity.is_ok() && r[21].acceleration.is_ok());
@@ -317,7 +317,7 @@ fn results_do_not_depend_on_the_thread_count_and_match_the_serial_and_dense_path
             let reps = project_positions(&model, &metric, &s, &mut q);
             let mut qd: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
             let mut qdd: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
-            let rr = project_rates(&model, &metric, &q, &mut qd, &mut qdd);
+            let rr = project_rates(&model, &metric, Default::default(), &q, &mut qd, &mut qdd);
             (q, reps, qd, qdd, rr)
         })
     };
