@@ -26,22 +26,31 @@ model="$root/examples/four_dof/model.json"
 "$k" synth --duration 60 --out "$work/trial" > /dev/null
 trial="$work/trial"
 
+# wall time of one command, s (to the microsecond: /usr/bin/time rounds to 10 ms)
+wall() {
+  python3 -c '
+import subprocess, sys, time
+t = time.perf_counter()
+subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
+print(f"{time.perf_counter() - t:.6f}")' "$@"
+}
+
 kinecon_block() {
   for _ in $(seq "$runs"); do
     rm -rf "$work/out"
-    /usr/bin/time -f "%e" "$k" process --model "$model" --markers "$trial/markers_noisy.trc" \
-      --forces "$trial/external_forces.mot" --out "$work/out" -q 2>&1 > /dev/null | tail -1
+    wall "$k" process --model "$model" --markers "$trial/markers_noisy.trc" \
+      --forces "$trial/external_forces.mot" --out "$work/out" -q
   done | python3 -c '
 import statistics, sys
 w = [float(l) for l in sys.stdin if l.strip()]
-print(f"kinecon {statistics.median(w):.3f} {min(w):.3f}")'
+print(f"kinecon {statistics.median(w):.4f} {min(w):.4f}")'
 }
 
 numpy_run() {
   (cd "$shared/reference/numpy_method" &&
-    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 /usr/bin/time -f "%e" \
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 wall \
       python3 method.py --markers "$trial/markers_noisy.trc" \
-      --forces "$trial/external_forces.mot" --out "$work/numpy" 2>&1 > /dev/null | tail -1) |
+      --forces "$trial/external_forces.mot" --out "$work/numpy") |
     sed 's/^/numpy /'
 }
 
@@ -56,7 +65,7 @@ import sys
 rows = [l.split() for l in sys.stdin if l.strip()]
 for r in rows:
     if r[0] == "kinecon":
-        print(f"kinecon  median {float(r[1]):.3f} s  fastest {float(r[2]):.3f} s")
+        print(f"kinecon  median {float(r[1]):.4f} s  fastest {float(r[2]):.4f} s")
     else:
         print(f"numpy    {float(r[1]):.2f} s")
 for i, r in enumerate(rows):
