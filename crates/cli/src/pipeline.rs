@@ -543,27 +543,45 @@ pub fn process_trial(
         max_gap_frames: settings.max_gap_frames,
         ..filter::GapPolicy::default()
     };
-    let mut markers = input.markers.clone();
-    let mut gaps = Vec::with_capacity(nm);
-    for m in 0..nm {
-        let mut filled = 0;
-        let mut missing = 0;
-        for d in 0..3 {
-            let mut ch: Vec<f64> = (0..frames).map(|k| markers[k * nm + m][d]).collect();
-            let rep = filter::gaps::fill_short_gaps(&mut ch, &policy);
-            if d == 0 {
-                filled = rep.interpolated_frames;
-                missing = rep.nan_frames;
+    let markers = &input.markers;
+    // the markers in parallel; a marker without a missing sample is left as it is (and the
+    // positions are not copied when no marker has one)
+    let filled: Vec<(MarkerGaps, Option<[Vec<f64>; 3]>)> = (0..nm)
+        .into_par_iter()
+        .map(|m| {
+            let mut gap = MarkerGaps {
+                marker: model.markers[m].name.clone(),
+                filled_frames: 0,
+                missing_frames: 0,
+            };
+            let complete = (0..frames).all(|k| markers[k * nm + m].iter().all(|v| v.is_finite()));
+            if complete {
+                return (gap, None);
             }
-            for (k, v) in ch.into_iter().enumerate() {
-                markers[k * nm + m][d] = v;
+            let chans = [0, 1, 2].map(|d| {
+                let mut ch: Vec<f64> = (0..frames).map(|k| markers[k * nm + m][d]).collect();
+                let rep = filter::gaps::fill_short_gaps(&mut ch, &policy);
+                if d == 0 {
+                    gap.filled_frames = rep.interpolated_frames;
+                    gap.missing_frames = rep.nan_frames;
+                }
+                ch
+            });
+            (gap, Some(chans))
+        })
+        .collect();
+    let mut markers = std::borrow::Cow::Borrowed(markers.as_slice());
+    let mut gaps = Vec::with_capacity(nm);
+    for (m, (gap, chans)) in filled.into_iter().enumerate() {
+        if let Some(chans) = chans {
+            let markers = markers.to_mut();
+            for (d, ch) in chans.iter().enumerate() {
+                for (k, v) in ch.iter().enumerate() {
+                    markers[k * nm + m][d] = *v;
+                }
             }
         }
-        gaps.push(MarkerGaps {
-            marker: model.markers[m].name.clone(),
-            filled_frames: filled,
-            missing_frames: missing,
-        });
+        gaps.push(gap);
     }
     lap("gaps", &mut timings);
 
