@@ -63,6 +63,7 @@ pub mod c3d;
 mod c3d_params;
 pub mod csv;
 mod error;
+mod fields;
 pub mod mot;
 pub mod number;
 mod table;

@@ -36,18 +36,27 @@ fn parse_bool(v: &str) -> Option<bool> {
 }
 
 fn split_row(line: &str) -> Vec<&str> {
+    let mut v = Vec::new();
+    let r = split_row_into(line, &mut v);
+    v[r].to_vec()
+}
+
+/// The fields of a row into `v` (reused); returns the range of `v` that holds them.
+fn split_row_into<'a>(line: &'a str, v: &mut Vec<&'a str>) -> std::ops::Range<usize> {
     let line = line.trim_end_matches('\r');
     if line.contains('\t') {
-        let v: Vec<&str> = line.split('\t').map(str::trim).collect();
+        crate::fields::split_tabs_trimmed(line, v);
         // Leading/trailing tabs produce empty edge fields; inner empties stay (gaps).
         let start = v.iter().position(|s| !s.is_empty()).unwrap_or(v.len());
         let end = v
             .iter()
             .rposition(|s| !s.is_empty())
             .map_or(start, |e| e + 1);
-        v[start..end].to_vec()
+        start..end
     } else {
-        line.split_whitespace().collect()
+        v.clear();
+        v.extend(line.split_whitespace());
+        0..v.len()
     }
 }
 
@@ -128,12 +137,15 @@ pub fn parse(text: &str, source: &str) -> Result<Table, FormatError> {
             ));
         }
     }
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); labels.len()];
+    let rows_hint = lines.len().saturating_sub(idx + 1);
+    let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); labels.len()];
+    let mut buf = Vec::with_capacity(labels.len() + 2);
     for (i, line) in lines.iter().enumerate().skip(idx + 1) {
         if line.trim().is_empty() {
             continue;
         }
-        let fields = split_row(line);
+        let r = split_row_into(line, &mut buf);
+        let fields = &buf[r];
         if fields.len() != labels.len() {
             return Err(FormatError::text(
                 source,

@@ -39,8 +39,8 @@ fn split_fields(line: &str) -> Vec<&str> {
 }
 
 /// Parses TRC text; `source` names it in errors.
-pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
-    let lines: Vec<&str> = text.lines().collect();
+pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError> {
+    let lines: Vec<&'t str> = text.lines().collect();
     let need = |i: usize, what: &str| -> Result<&str, FormatError> {
         lines.get(i).copied().ok_or_else(|| {
             FormatError::text(source, i + 1, format!("file ends before the {what} line"))
@@ -138,17 +138,17 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| (i + 1, *l))
         .collect();
-    let parse_row = |lineno: usize, line: &str, out: &mut Vec<[f64; 3]>| -> RowResult {
-        let fields: Vec<&str> = line
-            .trim_end_matches('\r')
-            .split('\t')
-            .map(str::trim)
-            .collect();
-        let fields = if fields.len() == 1 {
-            line.split_whitespace().collect()
-        } else {
-            fields
-        };
+    let parse_row = |lineno: usize,
+                     line: &'t str,
+                     fields: &mut Vec<&'t str>,
+                     out: &mut Vec<[f64; 3]>|
+     -> RowResult {
+        crate::fields::split_tabs_trimmed(line.trim_end_matches('\r'), fields);
+        if fields.len() == 1 {
+            fields.clear();
+            fields.extend(line.split_whitespace());
+        }
+        let fields = &fields[..];
         if fields.len() > 2 + 3 * n_markers {
             // Allow trailing empty fields only.
             if fields[2 + 3 * n_markers..].iter().any(|f| !f.is_empty()) {
@@ -229,9 +229,10 @@ pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
         .par_chunks(ROWS_PER_TASK)
         .map(|rows| {
             let mut pos = Vec::with_capacity(rows.len() * n_markers);
+            let mut fields = Vec::with_capacity(2 + 3 * n_markers);
             let res = rows
                 .iter()
-                .map(|&(lineno, line)| parse_row(lineno, line, &mut pos))
+                .map(|&(lineno, line)| parse_row(lineno, line, &mut fields, &mut pos))
                 .collect();
             (res, pos)
         })
