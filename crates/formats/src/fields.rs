@@ -75,6 +75,7 @@ mod tests {
         // every ASCII byte as a field's content
         for b in 0u8..128 {
             let s = format!("{}x{}\t{}", b as char, b as char, b as char);
+            let mut v = Vec::new();
             split_tabs_trimmed(&s, &mut v);
             let want: Vec<&str> = s.split('\t').map(str::trim).collect();
             assert_eq!(v, want, "byte {b}");

@@ -225,22 +225,34 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
     // rows beyond NumFrames are an error at the first of them (after the rows before it)
     let considered = &data[..data.len().min(n_frames)];
     const ROWS_PER_TASK: usize = 128;
-    let blocks: Vec<(Vec<RowResult>, Vec<[f64; 3]>)> = considered
+    // each task writes its rows' positions in place (the zeroed buffer's pages are first
+    // touched by the tasks, in parallel; a row with an error may leave its slots partly
+    // written, and the whole trial is then an error)
+    // (one slot a row without markers, so that every block of rows has its chunk)
+    let per_row = n_markers.max(1);
+    let mut positions: Vec<[f64; 3]> = vec![[0.0; 3]; considered.len() * per_row];
+    let blocks: Vec<Vec<RowResult>> = considered
         .par_chunks(ROWS_PER_TASK)
-        .map(|rows| {
-            let mut pos = Vec::with_capacity(rows.len() * n_markers);
+        .zip(positions.par_chunks_mut(ROWS_PER_TASK * per_row))
+        .map(|(rows, slots)| {
+            let mut pos = Vec::with_capacity(n_markers);
             let mut fields = Vec::with_capacity(2 + 3 * n_markers);
-            let res = rows
-                .iter()
-                .map(|&(lineno, line)| parse_row(lineno, line, &mut fields, &mut pos))
-                .collect();
-            (res, pos)
+            rows.iter()
+                .enumerate()
+                .map(|(r, &(lineno, line))| {
+                    pos.clear();
+                    let res = parse_row(lineno, line, &mut fields, &mut pos);
+                    let at = r * per_row;
+                    let k = pos.len().min(n_markers);
+                    slots[at..at + k].copy_from_slice(&pos[..k]);
+                    res
+                })
+                .collect()
         })
         .collect();
-    let mut positions: Vec<[f64; 3]> = Vec::with_capacity(considered.len() * n_markers);
     let mut first_frame = None;
     let mut prev_frame: Option<usize> = None;
-    for ((res, pos), rows) in blocks.into_iter().zip(considered.chunks(ROWS_PER_TASK)) {
+    for (res, rows) in blocks.into_iter().zip(considered.chunks(ROWS_PER_TASK)) {
         for (r, &(lineno, _)) in res.into_iter().zip(rows) {
             let frame = match r {
                 RowResult::Early(e) => return Err(e),
@@ -263,8 +275,8 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
                 return Err(e);
             }
         }
-        positions.extend_from_slice(&pos);
     }
+    positions.truncate(considered.len() * n_markers);
     if let Some(&(lineno, _)) = data.get(n_frames) {
         return Err(FormatError::text(
             source,
@@ -431,6 +443,26 @@ mod tests {
         for (k, p) in t.positions.iter().enumerate() {
             assert_eq!(*p, [k as f64, 2.0, 3.0]); // in the file's units
         }
+    }
+
+    #[test]
+    fn a_trial_without_markers_still_checks_every_frame_number() {
+        let mut t = vec![
+            "PathFileType\t4\t(X/Y/Z)\tt.trc".to_string(),
+            "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits".to_string(),
+            "100\t100\t300\t0\tmm".to_string(),
+            "Frame#\tTime".to_string(),
+            "\t".to_string(),
+        ];
+        for k in 0..300 {
+            t.push(format!("{}\t{}", k + 1, k as f64 * 0.01));
+        }
+        let ok = parse(&t.join("\n"), "t.trc").expect("parsed");
+        assert_eq!((ok.n_frames, ok.positions.len()), (300, 0));
+        // a jump in the third block of rows
+        t[5 + 290] = "999\t2.9".into();
+        let e = error_of(&t);
+        assert!(e.contains("from 290 to 999"), "{e}");
     }
 
     #[test]

@@ -94,10 +94,13 @@ impl ExternalForceSeries {
         })
     }
 
-    /// Resamples a set of series to the given times: `loads[k]` lists the loads of frame k.
+    /// Resamples a set of series to the given times: `loads[k]` lists the loads of frame k
+    /// (the frames in parallel).
     pub fn resample(series: &[ExternalForceSeries], times: &[f64]) -> Vec<Vec<AppliedLoad>> {
+        use rayon::prelude::*;
         times
-            .iter()
+            .par_iter()
+            .with_min_len(256)
             .map(|&t| series.iter().filter_map(|s| s.at(t)).collect())
             .collect()
     }
