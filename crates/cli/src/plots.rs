@@ -20,28 +20,28 @@ use std::path::{Path, PathBuf};
 
 /// One line of a panel.
 #[derive(Clone, Debug)]
-pub struct Series {
+pub struct Series<'a> {
     /// Legend name.
     pub name: String,
     /// Colour.
     pub color: RGBColor,
     /// Stroke width, px.
     pub width: u32,
-    /// Abscissae.
-    pub x: Vec<f64>,
+    /// Abscissae (borrowed: every line of a trial shares its time column).
+    pub x: &'a [f64],
     /// Ordinates (NaN = gap).
     pub y: Vec<f64>,
 }
 
 /// One chart of a grid.
 #[derive(Clone, Debug)]
-pub struct Panel {
+pub struct Panel<'a> {
     /// Caption.
     pub title: String,
     /// Label of the y axis.
     pub y_label: String,
     /// Lines.
-    pub series: Vec<Series>,
+    pub series: Vec<Series<'a>>,
 }
 
 /// Colour of the measured coordinates.
@@ -53,7 +53,7 @@ pub const CORRECTED: RGBColor = RGBColor(31, 119, 180);
 /// Colour of the truth.
 pub const TRUTH: RGBColor = RGBColor(0, 0, 0);
 
-fn range(panel: &Panel) -> Option<((f64, f64), (f64, f64))> {
+fn range(panel: &Panel<'_>) -> Option<((f64, f64), (f64, f64))> {
     let mut x = (f64::INFINITY, f64::NEG_INFINITY);
     let mut y = (f64::INFINITY, f64::NEG_INFINITY);
     for s in &panel.series {
@@ -92,19 +92,24 @@ fn tick(v: f64, span: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-/// Runs of consecutive finite points.
-fn segments(s: &Series) -> Vec<Vec<(f64, f64)>> {
+/// Runs of consecutive finite points (index ranges).
+fn runs(s: &Series<'_>) -> Vec<std::ops::Range<usize>> {
     let mut out = Vec::new();
-    let mut cur = Vec::new();
-    for (a, b) in s.x.iter().zip(&s.y) {
-        if a.is_finite() && b.is_finite() {
-            cur.push((*a, *b));
-        } else if !cur.is_empty() {
-            out.push(std::mem::take(&mut cur));
+    let mut start = None;
+    let n = s.x.len().min(s.y.len());
+    for k in 0..n {
+        let finite = s.x[k].is_finite() && s.y[k].is_finite();
+        match (finite, start) {
+            (true, None) => start = Some(k),
+            (false, Some(a)) => {
+                out.push(a..k);
+                start = None;
+            }
+            _ => {}
         }
     }
-    if !cur.is_empty() {
-        out.push(cur);
+    if let Some(a) = start {
+        out.push(a..n);
     }
     out
 }
@@ -112,47 +117,56 @@ fn segments(s: &Series) -> Vec<Vec<(f64, f64)>> {
 /// At most about two points per horizontal pixel: a run longer than 4 × `buckets` points is
 /// cut into `buckets` equal index ranges, each represented by its lowest and highest point
 /// (in time order), plus the run's first and last point. The drawn envelope is the same at
-/// the plot's resolution; the SVG stays small for long trials.
-fn decimate(seg: Vec<(f64, f64)>, buckets: usize) -> Vec<(f64, f64)> {
-    let n = seg.len();
+/// the plot's resolution; the SVG stays small for long trials. `point(k)` is the run's k-th
+/// point of `n`.
+fn decimate_by(n: usize, point: impl Fn(usize) -> (f64, f64), buckets: usize) -> Vec<(f64, f64)> {
     if buckets == 0 || n <= 4 * buckets {
-        return seg;
+        return (0..n).map(&point).collect();
     }
     let mut out = Vec::with_capacity(2 * buckets + 2);
-    out.push(seg[0]);
+    out.push(point(0));
     for b in 0..buckets {
         let (i0, i1) = (
             b * n / buckets,
             ((b + 1) * n / buckets).max(b * n / buckets + 1),
         );
-        let part = &seg[i0..i1];
-        let (mut lo, mut hi) = (0, 0);
-        for (k, p) in part.iter().enumerate() {
-            if p.1 < part[lo].1 {
-                lo = k;
+        let (mut lo, mut hi) = (i0, i0);
+        let (mut ylo, mut yhi) = (point(i0).1, point(i0).1);
+        for k in i0..i1 {
+            let y = point(k).1;
+            if y < ylo {
+                (lo, ylo) = (k, y);
             }
-            if p.1 > part[hi].1 {
-                hi = k;
+            if y > yhi {
+                (hi, yhi) = (k, y);
             }
         }
         let (a, c) = if lo <= hi { (lo, hi) } else { (hi, lo) };
-        for k in [i0 + a, i0 + c] {
+        for k in [a, c] {
             // each point once, in time order (the first point may be a bucket extreme)
-            if out.last() != Some(&seg[k]) {
-                out.push(seg[k]);
+            let p = point(k);
+            if out.last() != Some(&p) {
+                out.push(p);
             }
         }
     }
-    if out.last() != Some(&seg[n - 1]) {
-        out.push(seg[n - 1]);
+    let last = point(n - 1);
+    if out.last() != Some(&last) {
+        out.push(last);
     }
     out
+}
+
+/// [`decimate_by`] of a run given as points.
+#[cfg(test)]
+fn decimate(seg: Vec<(f64, f64)>, buckets: usize) -> Vec<(f64, f64)> {
+    decimate_by(seg.len(), |k| seg[k], buckets)
 }
 
 /// A grid of panels (`cols` per row) as an SVG document.
 pub fn grid_svg(
     title: &str,
-    panels: &[Panel],
+    panels: &[Panel<'_>],
     cols: usize,
     panel_size: (u32, u32),
 ) -> anyhow::Result<String> {
@@ -194,8 +208,9 @@ pub fn grid_svg(
             for s in &panel.series {
                 let style = ShapeStyle::from(&s.color).stroke_width(s.width);
                 let mut first = true;
-                for seg in segments(s) {
-                    let seg = decimate(seg, panel_size.0 as usize);
+                for r in runs(s) {
+                    let (x, y) = (&s.x[r.clone()], &s.y[r.clone()]);
+                    let seg = decimate_by(r.len(), |k| (x[k], y[k]), panel_size.0 as usize);
                     let a = chart
                         .draw_series(LineSeries::new(seg, style))
                         .map_err(|x| e(&x))?;
@@ -226,12 +241,12 @@ pub fn grid_svg(
     Ok(buf)
 }
 
-fn series(name: &str, color: RGBColor, width: u32, x: &[f64], y: Vec<f64>) -> Series {
+fn series<'a>(name: &str, color: RGBColor, width: u32, x: &'a [f64], y: Vec<f64>) -> Series<'a> {
     Series {
         name: name.into(),
         color,
         width,
-        x: x.to_vec(),
+        x,
         y,
     }
 }
