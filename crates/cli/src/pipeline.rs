@@ -370,29 +370,15 @@ fn smooth_blocks(
     names: &[String],
 ) -> Result<Vec<(Kinematics, Vec<ChannelSmoothing>)>, PipelineError> {
     // channel k of block b is entry b·n + k
-    let channels: Vec<Vec<f64>> = blocks
-        .iter()
-        .flat_map(|q| (0..n).map(|k| column(q, n, k)))
-        .collect();
-    let mut outs: Vec<(Kinematics, Vec<ChannelSmoothing>)> = blocks
-        .iter()
-        .map(|q| {
-            (
-                Kinematics {
-                    q: vec![f64::NAN; q.len()],
-                    qd: vec![f64::NAN; q.len()],
-                    qdd: vec![f64::NAN; q.len()],
-                },
-                Vec::with_capacity(n),
-            )
-        })
-        .collect();
+    let channels: Vec<Vec<f64>> = blocks.iter().flat_map(|q| columns(q, n)).collect();
+    let mut outs = Vec::with_capacity(blocks.len());
     match smoother {
         Smoother::Spline(s) => {
             // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
             // SIMD lanes, the groups in parallel
             let refs: Vec<&[f64]> = channels.iter().map(|c| c.as_slice()).collect();
             let res = filter::smooth_splines(&refs, dt, s);
+            let mut done = Vec::with_capacity(res.len());
             for (e, r) in res.into_iter().enumerate() {
                 let (b, k) = (e / n, e % n);
                 let Some(r) = r else {
@@ -402,15 +388,28 @@ fn smooth_blocks(
                         why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
                     });
                 };
-                let (out, info) = &mut outs[b];
-                set_column(&mut out.q, n, k, &r.value);
-                set_column(&mut out.qd, n, k, &r.rate);
-                set_column(&mut out.qdd, n, k, &r.accel);
-                info.push(ChannelSmoothing {
-                    coordinate: names[k].clone(),
-                    value: r.log_lambda,
-                    noise_sd: Some(r.noise_sd),
-                });
+                done.push(r);
+            }
+            for (b, rs) in done.chunks(n.max(1)).enumerate() {
+                let frames = blocks[b].len() / n.max(1);
+                let of = |f: fn(&filter::Smoothed) -> &[f64]| -> Vec<f64> {
+                    interleave(&rs.iter().map(f).collect::<Vec<_>>(), frames)
+                };
+                let kin = Kinematics {
+                    q: of(|r| &r.value),
+                    qd: of(|r| &r.rate),
+                    qdd: of(|r| &r.accel),
+                };
+                let info = rs
+                    .iter()
+                    .enumerate()
+                    .map(|(k, r)| ChannelSmoothing {
+                        coordinate: names[k].clone(),
+                        value: r.log_lambda,
+                        noise_sd: Some(r.noise_sd),
+                    })
+                    .collect();
+                outs.push((kin, info));
             }
         }
         Smoother::Butterworth {
@@ -423,23 +422,75 @@ fn smooth_blocks(
                     source: e,
                 }
             })?;
-            for (e, o) in filtered.into_iter().enumerate() {
-                let (b, k) = (e / n, e % n);
+            let mut rates = Vec::with_capacity(filtered.len());
+            for (e, o) in filtered.iter().enumerate() {
+                let k = e % n.max(1);
                 let d1 = deriv_nan(&o.signal, dt, 1, *derivative, &names[k])?;
                 let d2 = deriv_nan(&o.signal, dt, 2, *derivative, &names[k])?;
-                let (out, info) = &mut outs[b];
-                set_column(&mut out.q, n, k, &o.signal);
-                set_column(&mut out.qd, n, k, &d1);
-                set_column(&mut out.qdd, n, k, &d2);
-                info.push(ChannelSmoothing {
-                    coordinate: names[k].clone(),
-                    value: o.cutoff_hz.unwrap_or(f64::NAN),
-                    noise_sd: None,
-                });
+                rates.push((d1, d2));
+            }
+            for (b, (fo, ro)) in filtered
+                .chunks(n.max(1))
+                .zip(rates.chunks(n.max(1)))
+                .enumerate()
+            {
+                let frames = blocks[b].len() / n.max(1);
+                let kin = Kinematics {
+                    q: interleave(
+                        &fo.iter().map(|o| &o.signal[..]).collect::<Vec<_>>(),
+                        frames,
+                    ),
+                    qd: interleave(&ro.iter().map(|r| &r.0[..]).collect::<Vec<_>>(), frames),
+                    qdd: interleave(&ro.iter().map(|r| &r.1[..]).collect::<Vec<_>>(), frames),
+                };
+                let info = fo
+                    .iter()
+                    .enumerate()
+                    .map(|(k, o)| ChannelSmoothing {
+                        coordinate: names[k].clone(),
+                        value: o.cutoff_hz.unwrap_or(f64::NAN),
+                        noise_sd: None,
+                    })
+                    .collect();
+                outs.push((kin, info));
             }
         }
     }
     Ok(outs)
+}
+
+/// The n columns of `a` (frames × n, row-major), read row by row.
+fn columns(a: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let frames = a.len() / n.max(1);
+    let mut cols: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(frames)).collect();
+    for row in a.chunks_exact(n.max(1)) {
+        for (c, v) in cols.iter_mut().zip(row) {
+            c.push(*v);
+        }
+    }
+    cols
+}
+
+/// Columns (each `frames` long) interleaved into a frames × columns.len() array, the rows in
+/// parallel (entries past a column's end stay NaN).
+fn interleave(cols: &[&[f64]], frames: usize) -> Vec<f64> {
+    let n = cols.len();
+    let mut out = vec![0.0; frames * n];
+    if n == 0 {
+        return out;
+    }
+    const ROWS: usize = 256;
+    out.par_chunks_mut(ROWS * n)
+        .enumerate()
+        .for_each(|(t, chunk)| {
+            for (r, row) in chunk.chunks_exact_mut(n).enumerate() {
+                let f = t * ROWS + r;
+                for (x, c) in row.iter_mut().zip(cols) {
+                    *x = c.get(f).copied().unwrap_or(f64::NAN);
+                }
+            }
+        });
+    out
 }
 
 /// Derivative of a signal that may hold NaN runs: each finite segment separately.
