@@ -347,6 +347,9 @@ pub fn execute(args: &Args) -> anyhow::Result<Processed> {
 }
 
 fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> {
+    // The worker threads start now, while the settings and the model are read, instead of
+    // at the first parallel step (an error only means the pool exists already).
+    let _ = rayon::ThreadPoolBuilder::new().build_global();
     if !(args.trim_s.is_finite() && args.trim_s >= 0.0) {
         bail!("--trim-s must be a finite number ≥ 0 (got {})", args.trim_s);
     }
