@@ -920,12 +920,13 @@ fn corrected_chain(
             let (sm, info) =
                 smooth_all(&angles, nj, dt, rate_hz, &settings.smoother, &angle_names)?;
             lap("smoothing_angles", &mut timings);
+            // (zeroed, not filled: every entry is written below, the frames in parallel, so
+            // the pages are first touched in parallel)
             let mut k = Kinematics {
-                q: vec![f64::NAN; frames * n],
-                qd: vec![f64::NAN; frames * n],
-                qdd: vec![f64::NAN; frames * n],
+                q: vec![0.0; frames * n],
+                qd: vec![0.0; frames * n],
+                qdd: vec![0.0; frames * n],
             };
-            // the frames in parallel
             k.q.par_chunks_mut(n)
                 .zip(k.qd.par_chunks_mut(n))
                 .zip(k.qdd.par_chunks_mut(n))
@@ -936,6 +937,11 @@ fn corrected_chain(
                         q.copy_from_slice(&st.q);
                         qd.copy_from_slice(&st.qd);
                         qdd.copy_from_slice(&st.qdd);
+                    } else {
+                        // a frame the chain cannot place stays empty
+                        for x in [q, qd, qdd] {
+                            x.fill(f64::NAN);
+                        }
                     }
                 });
             if settings.end_blend_s > 0.0 && frames > 1 {
@@ -1036,7 +1042,11 @@ fn inverse_kinematics(
         metric: settings.ik_metric.clone(),
         ..settings.projection.clone()
     };
-    let mut q = measured.to_vec();
+    // copied in parallel (its pages first touched by both threads)
+    let mut q = vec![0.0; measured.len()];
+    q.par_chunks_mut(1 << 14)
+        .zip(measured.par_chunks(1 << 14))
+        .for_each(|(d, s)| d.copy_from_slice(s));
     let reports = projection::project_positions(model, &metric, &ik_settings, &mut q);
     Ok((q, reports))
 }
