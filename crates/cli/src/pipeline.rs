@@ -416,12 +416,16 @@ fn smooth_blocks(
             filter: fs,
             derivative,
         } => {
-            let filtered = filter::filter_channels_parallel(&channels, rate, fs).map_err(|e| {
-                PipelineError::Filter {
-                    what: "coordinates".into(),
-                    source: e,
-                }
-            })?;
+            // each block filtered on its own (a channel error names the block's channel)
+            let mut filtered = Vec::with_capacity(channels.len());
+            for block in channels.chunks(n.max(1)) {
+                filtered.extend(filter::filter_channels_parallel(block, rate, fs).map_err(
+                    |e| PipelineError::Filter {
+                        what: "coordinates".into(),
+                        source: e,
+                    },
+                )?);
+            }
             let mut rates = Vec::with_capacity(filtered.len());
             for (e, o) in filtered.iter().enumerate() {
                 let k = e % n.max(1);

@@ -72,6 +72,14 @@ mod tests {
             let want: Vec<&str> = r.split('\t').map(str::trim).collect();
             assert_eq!(v, want, "{r:?}");
         }
+        // non-ASCII rows (the fallback) against fields written out by hand
+        for (r, want) in [
+            ("ünïcode\t 1 \t\u{a0}2\u{a0}", vec!["ünïcode", "1", "2"]),
+            ("\u{2003}x\u{2003}\t\t é", vec!["x", "", "é"]),
+        ] {
+            split_tabs_trimmed(r, &mut v);
+            assert_eq!(v, want, "{r:?}");
+        }
         // every ASCII byte as a field's content
         for b in 0u8..128 {
             let s = format!("{}x{}\t{}", b as char, b as char, b as char);

@@ -313,10 +313,12 @@ pub(crate) fn consistent_report(residual: f64) -> FrameReport {
 }
 
 /// Whether a frame's rates, with residuals max|C_q q̇| = `v` and max|C_q q̈ − Q_d| = `a`,
-/// are left as they are (NaN residuals never are).
+/// are left as they are (NaN residuals never are; a tolerance of 0 projects every frame, so
+/// that even exactly consistent rates at a singular configuration are reported
+/// `rank_deficient`).
 #[inline]
 pub(crate) fn already_consistent(v: f64, a: f64, tol: f64) -> bool {
-    v <= tol && a <= tol
+    tol > 0.0 && v <= tol && a <= tol
 }
 
 /// Velocity then acceleration projection of one frame with one factorisation:

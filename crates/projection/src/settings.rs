@@ -155,7 +155,8 @@ pub struct ProjectionSettings {
     /// factored) when its rates already satisfy both equations: max|C_q q̇| ≤ rate_tolerance
     /// and max|C_q q̈ − Q_d| ≤ rate_tolerance (constraint units per s and per s²; default
     /// [`DEFAULT_RATE_TOLERANCE`] = 1e-12, rounding level). Otherwise both are projected.
-    /// 0 projects every frame with a non-zero residual.
+    /// 0 projects every frame (as before this setting existed: a frame left as it is is not
+    /// tested for rank deficiency).
     pub rate_tolerance: f64,
 }
 
@@ -164,7 +165,7 @@ pub struct ProjectionSettings {
 pub struct RateTolerances {
     /// Relative pivot tolerance of the factorisation ([`ProjectionSettings::rank_tolerance`]).
     pub rank: f64,
-    /// Frames already consistent to this are left as they are
+    /// Frames already consistent to this are left as they are; 0 projects every frame
     /// ([`ProjectionSettings::rate_tolerance`]).
     pub consistent: f64,
 }

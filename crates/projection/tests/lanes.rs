@@ -291,6 +291,120 @@ fn the_avx2_and_baseline_builds_agree_bit_for_bit() {
     assert!(a == b, "the two builds differ");
 }
 
+#[test]
+fn partial_batches_mixing_consistent_noisy_nan_and_singular_frames_equal_one_frame() {
+    // Batches of 1 to LANES frames: consistent rates, noisy rates, a NaN rate, and a
+    // rank-deficient configuration with zero rates; statuses, iteration counts and values
+    // of the lanes against the one-frame solver, with the default tolerance and with 0.
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.004, 31);
+    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
+    let mut q = q0[..LANES * N].to_vec();
+    project_positions(&model, &metric, &ProjectionSettings::default(), &mut q);
+    let mut v: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
+    let mut a: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
+    let (mut cv, mut ca) = (v.clone(), a.clone());
+    project_rates(
+        &model,
+        &metric,
+        RateTolerances::default(),
+        &q,
+        &mut cv,
+        &mut ca,
+    );
+    for l in 0..LANES {
+        let r = l * N..(l + 1) * N;
+        match l % 4 {
+            0 => {
+                v[r.clone()].copy_from_slice(&cv[r.clone()]);
+                a[r.clone()].copy_from_slice(&ca[r]);
+            }
+            1 => {}
+            2 => v[r.start + 3] = f64::NAN,
+            _ => {
+                // B3 collapsed to a point, zero rates
+                q[r.start + 24..r.start + 36].fill(0.0);
+                v[r.clone()].fill(0.0);
+                a[r].fill(0.0);
+            }
+        }
+    }
+    let bad = FrameReport {
+        status: FrameStatus::NonFinite,
+        iterations: 9,
+        max_violation_before: 0.0,
+        max_violation_after: 0.0,
+    };
+    let always = RateTolerances {
+        consistent: 0.0,
+        ..Default::default()
+    };
+    let mut seen = std::collections::HashSet::new();
+    for tol in [RateTolerances::default(), always] {
+        for k in 1..=LANES {
+            let mut lw = LaneWorkspace::new(&model);
+            let (mut vl, mut al) = (v[..k * N].to_vec(), a[..k * N].to_vec());
+            let mut rl = vec![
+                RatesReport {
+                    velocity: bad,
+                    acceleration: bad
+                };
+                k
+            ];
+            project_rates_lanes(
+                &metric,
+                tol,
+                &q[..k * N],
+                &mut vl,
+                &mut al,
+                &mut rl,
+                &mut lw,
+            );
+            let mut ws = Workspace::new(&model);
+            for l in 0..k {
+                let f = l * N..(l + 1) * N;
+                let (mut v1, mut a1) = (v[f.clone()].to_vec(), a[f.clone()].to_vec());
+                let r1 = project_rates_frame_with(
+                    &model,
+                    &SparseSolver,
+                    &metric,
+                    tol,
+                    &q[f.clone()],
+                    &mut v1,
+                    &mut a1,
+                    &mut ws,
+                );
+                assert_eq!(rl[l].velocity.status, r1.velocity.status, "k {k} lane {l}");
+                assert_eq!(rl[l].acceleration.status, r1.acceleration.status);
+                assert_eq!(rl[l].velocity.iterations, r1.velocity.iterations);
+                seen.insert((format!("{:?}", r1.velocity.status), r1.velocity.iterations));
+                let d = vl[f.clone()]
+                    .iter()
+                    .zip(&v1)
+                    .chain(al[f].iter().zip(&a1))
+                    .map(|(x, y)| {
+                        if x.is_nan() && y.is_nan() {
+                            0.0
+                        } else {
+                            (x - y).abs()
+                        }
+                    })
+                    .fold(0.0, f64::max);
+                assert!(d < 1e-9, "k {k} lane {l}: {d:e}");
+            }
+        }
+    }
+    // every kind of outcome was met
+    for want in [
+        ("Converged".to_string(), 0),
+        ("Converged".to_string(), 1),
+        ("NonFinite".to_string(), 0),
+        ("RankDeficient".to_string(), 0),
+    ] {
+        assert!(seen.contains(&want), "{want:?} not met: {seen:?}");
+    }
+}
+
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig { cases: 32, ..proptest::prelude::ProptestConfig::default() })]
 

@@ -298,6 +298,21 @@ fn bad_frames_get_their_status_and_do_not_stop_the_others() {
         assert_eq!(r[10].velocity.status, FrameStatus::NonFinite);
         assert_eq!(r[20].acceleration.status, FrameStatus::RankDeficient);
         assert!(r[0].velocity.is_ok() && r[21].acceleration.is_ok());
+        // zero rates are consistent: left as they are by default, and with a tolerance of 0
+        // projected, so that the singular frame is reported as such
+        for (consistent, singular) in [
+            (1e-12, FrameStatus::Converged),
+            (0.0, FrameStatus::RankDeficient),
+        ] {
+            let (mut qd, mut qdd) = (vec![0.0; frames * N], vec![0.0; frames * N]);
+            let tol = RateTolerances {
+                consistent,
+                ..Default::default()
+            };
+            let r = project_rates(&model, &metric, tol, &qp, &mut qd, &mut qdd);
+            assert_eq!(r[20].velocity.status, singular, "tolerance {consistent}");
+            assert_eq!(r[0].velocity.iterations, usize::from(consistent == 0.0));
+        }
     }
 }
 
