@@ -327,6 +327,13 @@ impl Progress {
     }
 }
 
+/// Runs `f` on a rayon worker (the calling output thread waits): the memory it allocates
+/// then comes from the workers' heaps, which hold the processing's freed buffers, instead of
+/// a new thread's fresh heap (fewer pages touched for the first time).
+fn on_pool<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    rayon::scope(|_| f())
+}
+
 fn timed<T>(
     timings: &mut Vec<(String, f64)>,
     name: &str,
@@ -450,13 +457,16 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     let frames_path = out.join("frames.csv");
     let write_trc = || -> anyhow::Result<Vec<PathBuf>> {
         formats::ensure_not_input(&trc_path, &inputs)?;
-        let corrected_markers = cli::io::markers_of(
-            om,
-            &outcome.corrected.q,
-            trial.rate_hz,
-            trial.first_frame,
-            trial.units,
-        );
+        // computed on a pool thread (see `on_pool`), written from this one
+        let corrected_markers = on_pool(|| {
+            cli::io::markers_of(
+                om,
+                &outcome.corrected.q,
+                trial.rate_hz,
+                trial.first_frame,
+                trial.units,
+            )
+        });
         formats::trc::write(&trc_path, &corrected_markers).map_err(cli::io::flat)?;
         Ok(vec![trc_path.clone()])
     };
@@ -479,12 +489,8 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         anyhow::Ok(vec![kp, lp])
     };
     let write_frames = || -> anyhow::Result<Vec<PathBuf>> {
-        cli::io::write_csv(
-            &frames_path,
-            &cli::report::frames_header(),
-            &cli::report::frames_table(&outcome),
-            &inputs,
-        )?;
+        let table = on_pool(|| cli::report::frames_table(&outcome));
+        cli::io::write_csv(&frames_path, &cli::report::frames_header(), &table, &inputs)?;
         Ok(vec![frames_path.clone()])
     };
     let plot_dir = out.join("plots");
@@ -493,14 +499,16 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
             return Ok((Vec::new(), 0.0));
         }
         let t = Instant::now();
-        let files = cli::plots::write_plots(&plot_dir, &model, &outcome, truth.as_ref(), &inputs)?;
+        let files = on_pool(|| {
+            cli::plots::write_plots(&plot_dir, &model, &outcome, truth.as_ref(), &inputs)
+        })?;
         Ok((files, t.elapsed().as_secs_f64()))
     };
     // One thread per output: the formatting inside runs on the rayon pool, while a thread
     // that waits for its file to be written blocks no worker.
     let (trc, frames, corr, base, plots, frames_json) = std::thread::scope(|sc| {
         // the per-frame columns of report.json, serialized beside the tables
-        let frames_json = sc.spawn(|| cli::report::frames_columns(&outcome));
+        let frames_json = sc.spawn(|| on_pool(|| cli::report::frames_columns(&outcome)));
         let trc = sc.spawn(write_trc);
         let frames = sc.spawn(write_frames);
         let corr = sc.spawn(|| write_pair(out, &outcome.corrected, &outcome.loads));
