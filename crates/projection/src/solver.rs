@@ -140,12 +140,24 @@ pub trait Solver<C: Constraints + ?Sized>: Sync {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DenseSolver;
 
-fn check_dims(c_n: usize, c_m: usize, metric: &Metric, ws: &Workspace) {
+/// The workspace was made for constraints of these dimensions.
+fn check_workspace_dims(c_n: usize, c_m: usize, ws: &Workspace) {
     assert!(
-        ws.n == c_n && ws.m == c_m && metric.n_coords() == c_n,
-        "projection: workspace ({}×{}) / metric ({}) do not match the constraints ({}×{})",
+        ws.n == c_n && ws.m == c_m,
+        "projection: workspace ({}×{}) does not match the constraints ({}×{})",
         ws.m,
         ws.n,
+        c_m,
+        c_n
+    );
+}
+
+/// The workspace and the metric were made for constraints of these dimensions.
+fn check_dims(c_n: usize, c_m: usize, metric: &Metric, ws: &Workspace) {
+    check_workspace_dims(c_n, c_m, ws);
+    assert!(
+        metric.n_coords() == c_n,
+        "projection: metric ({}) does not match the constraints ({}×{})",
         metric.n_coords(),
         c_m,
         c_n
@@ -208,14 +220,7 @@ impl<C: Constraints + ?Sized> Solver<C> for DenseSolver {
     }
 
     fn jacobian(&self, c: &C, q: &[f64], ws: &mut Workspace) {
-        assert!(
-            ws.n == c.n_coords() && ws.m == c.n_constraints(),
-            "projection: workspace ({}×{}) does not match the constraints ({}×{})",
-            ws.m,
-            ws.n,
-            c.n_constraints(),
-            c.n_coords()
-        );
+        check_workspace_dims(c.n_coords(), c.n_constraints(), ws);
         c.jacobian(q, &mut ws.jac);
     }
 
@@ -558,6 +563,16 @@ fn sym_of(sym: &Option<SparseSymbolic>) -> &SparseSymbolic {
     }
 }
 
+/// The symbolic analysis of the workspace, which must be that of a model of `c`'s dimensions.
+fn sym_for<'a>(sym: &'a Option<SparseSymbolic>, c: &Model) -> &'a SparseSymbolic {
+    let s = sym_of(sym);
+    assert!(
+        s.n == c.n_coords() && s.m == c.n_constraints(),
+        "projection: workspace analysed for another model"
+    );
+    s
+}
+
 /// C_q at q by the constant-Hessian plan, as the row–body 12-vectors of the symbolic
 /// analysis (the structurally zero slots were zeroed when the workspace was made).
 fn sparse_jacobian(sym: &SparseSymbolic, q: &[f64], cv: &mut [f64]) {
@@ -599,13 +614,7 @@ impl Solver<Model> for SparseSolver {
             metric.block_size() == NB,
             "projection: SparseSolver needs a body-block metric (Metric::new)"
         );
-        let Some(sym) = ws.sym.as_ref() else {
-            panic!("projection: workspace not created by SparseSolver::workspace");
-        };
-        assert!(
-            sym.n == n && sym.m == m,
-            "projection: workspace analysed for another model"
-        );
+        let sym = sym_for(&ws.sym, c);
         let cv = &ws.jvals;
         // ---- Y = W⁻¹ C_qᵀ per pair; `diag` stays true when every W⁻¹ block maps each 3-block
         // onto itself (identity, diagonal K_b): then y has the sparsity of c.
@@ -698,15 +707,8 @@ impl Solver<Model> for SparseSolver {
     }
 
     fn jacobian(&self, c: &Model, q: &[f64], ws: &mut Workspace) {
-        let n = c.n_coords();
-        let Some(sym) = ws.sym.as_ref() else {
-            panic!("projection: workspace not created by SparseSolver::workspace");
-        };
-        assert!(
-            sym.n == n && sym.m == c.n_constraints(),
-            "projection: workspace analysed for another model"
-        );
-        sparse_jacobian(sym, &q[..n], &mut ws.jvals);
+        let sym = sym_for(&ws.sym, c);
+        sparse_jacobian(sym, &q[..c.n_coords()], &mut ws.jvals);
     }
 
     fn jacobian_mul(&self, ws: &mut Workspace, x: &[f64]) {
