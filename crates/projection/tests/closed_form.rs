@@ -153,8 +153,8 @@ fn circle_velocity_and_acceleration_projection_closed_form() {
         2.0 * wd * tang[0] - 2.0 * w * w * rad[0],
         2.0 * wd * tang[1] - 2.0 * w * w * rad[1],
     ];
-    let (mut qd, mut qdd) = (qd_true.to_vec(), qdd_true.to_vec());
-    // the exact rates are consistent: left as they are (projected with tolerance 0)
+    // the exact rates are consistent: left as they are; with tolerance 0 projected onto
+    // themselves to rounding
     for (tol, iterations) in [(1e-12, 0), (0.0, 1)] {
         let (mut qd, mut qdd) = (qd_true.to_vec(), qdd_true.to_vec());
         let rep = project_rates_frame_with(
@@ -178,25 +178,12 @@ fn circle_velocity_and_acceleration_projection_closed_form() {
                 (qd.as_slice(), qdd.as_slice()),
                 (&qd_true[..], &qdd_true[..])
             );
+        } else {
+            for k in 0..2 {
+                assert!((qd[k] - qd_true[k]).abs() < 1e-14);
+                assert!((qdd[k] - qdd_true[k]).abs() < 1e-13);
+            }
         }
-    }
-    let rep = project_rates_frame_with(
-        &c,
-        &DenseSolver,
-        &metric,
-        RateTolerances {
-            rank: 1e-12,
-            consistent: 0.0,
-        },
-        &q,
-        &mut qd,
-        &mut qdd,
-        &mut ws,
-    );
-    assert!(rep.velocity.is_ok() && rep.acceleration.is_ok());
-    for k in 0..2 {
-        assert!((qd[k] - qd_true[k]).abs() < 1e-14);
-        assert!((qdd[k] - qdd_true[k]).abs() < 1e-13);
     }
     // Perturbed rates: velocity loses its radial part; acceleration gets the radial part
     // −|q̇|²/R of the exact motion, its tangential part untouched.

@@ -6,6 +6,62 @@ use projection::*;
 
 const N: usize = 48;
 
+/// Rate tolerances that project every frame, however consistent its rates.
+fn always_project() -> RateTolerances {
+    RateTolerances {
+        consistent: 0.0,
+        ..Default::default()
+    }
+}
+
+/// A placeholder report the solvers must overwrite.
+fn placeholder_rates(iterations: usize) -> RatesReport {
+    let bad = FrameReport {
+        status: FrameStatus::NonFinite,
+        iterations,
+        max_violation_before: 0.0,
+        max_violation_after: 0.0,
+    };
+    RatesReport {
+        velocity: bad,
+        acceleration: bad,
+    }
+}
+
+/// LANES frames of the four-DOF model projected onto the manifold, noisy rates for them
+/// (not consistent), and those rates projected by the one-frame path with tolerance 0.
+struct RatesBatch {
+    model: natcoord::Model,
+    metric: Metric,
+    q: Vec<f64>,
+    noisy_v: Vec<f64>,
+    noisy_a: Vec<f64>,
+    projected_v: Vec<f64>,
+    projected_a: Vec<f64>,
+}
+
+fn rates_batch() -> RatesBatch {
+    let model = common::model();
+    let q0 = common::noisy_measured(&model, 0.004, 31);
+    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
+    let mut q = q0[..LANES * N].to_vec();
+    project_positions(&model, &metric, &ProjectionSettings::default(), &mut q);
+    let noisy_v: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
+    let noisy_a: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
+    let (mut projected_v, mut projected_a) = (noisy_v.clone(), noisy_a.clone());
+    let tol = always_project();
+    project_rates(&model, &metric, tol, &q, &mut projected_v, &mut projected_a);
+    RatesBatch {
+        model,
+        metric,
+        q,
+        noisy_v,
+        noisy_a,
+        projected_v,
+        projected_a,
+    }
+}
+
 #[test]
 fn lanes_equal_the_one_frame_solver_for_every_metric() {
     let model = common::model();
@@ -95,39 +151,26 @@ fn consistent_rates_are_left_as_they_are_and_the_others_projected() {
     // frames whose rates are not: the consistent ones come back bit for bit with 0
     // iterations, in the lanes and in the one-frame solver; the others are projected
     // exactly as with a zero tolerance.
-    let model = common::model();
-    let q0 = common::noisy_measured(&model, 0.004, 31);
-    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
-    let s = ProjectionSettings::default();
-    let mut q = q0[..LANES * N].to_vec();
-    project_positions(&model, &metric, &s, &mut q);
-    let noisy_v: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
-    let noisy_a: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
-    let always = RateTolerances {
-        consistent: 0.0,
-        ..Default::default()
-    };
-    let (mut cv, mut ca) = (noisy_v.clone(), noisy_a.clone());
-    project_rates(&model, &metric, always, &q, &mut cv, &mut ca);
+    let RatesBatch {
+        model,
+        metric,
+        q,
+        noisy_v,
+        noisy_a,
+        projected_v: cv,
+        projected_a: ca,
+    } = rates_batch();
+    let always = always_project();
     // even lanes consistent, odd lanes noisy
-    let mut v0 = noisy_v.clone();
-    let mut a0 = noisy_a.clone();
+    let mut v0 = noisy_v;
+    let mut a0 = noisy_a;
     for l in (0..LANES).step_by(2) {
         let r = l * N..(l + 1) * N;
         v0[r.clone()].copy_from_slice(&cv[r.clone()]);
         a0[r.clone()].copy_from_slice(&ca[r]);
     }
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    let bad = FrameReport {
-        status: FrameStatus::NonFinite,
-        iterations: 0,
-        max_violation_before: 0.0,
-        max_violation_after: 0.0,
-    };
-    let rep0 = RatesReport {
-        velocity: bad,
-        acceleration: bad,
-    };
+    let rep0 = placeholder_rates(0);
     for tol in [RateTolerances::default(), always] {
         let mut lw = LaneWorkspace::new(&model);
         let (mut v, mut a) = (v0.clone(), a0.clone());
@@ -296,22 +339,15 @@ fn partial_batches_mixing_consistent_noisy_nan_and_singular_frames_equal_one_fra
     // Batches of 1 to LANES frames: consistent rates, noisy rates, a NaN rate, and a
     // rank-deficient configuration with zero rates; statuses, iteration counts and values
     // of the lanes against the one-frame solver, with the default tolerance and with 0.
-    let model = common::model();
-    let q0 = common::noisy_measured(&model, 0.004, 31);
-    let metric = Metric::new(&model, &MetricKind::default()).expect("metric");
-    let mut q = q0[..LANES * N].to_vec();
-    project_positions(&model, &metric, &ProjectionSettings::default(), &mut q);
-    let mut v: Vec<f64> = (0..q.len()).map(|i| ((i % 7) as f64 - 3.0) * 0.1).collect();
-    let mut a: Vec<f64> = (0..q.len()).map(|i| (i % 5) as f64 - 2.0).collect();
-    let (mut cv, mut ca) = (v.clone(), a.clone());
-    project_rates(
-        &model,
-        &metric,
-        RateTolerances::default(),
-        &q,
-        &mut cv,
-        &mut ca,
-    );
+    let RatesBatch {
+        model,
+        metric,
+        mut q,
+        noisy_v: mut v,
+        noisy_a: mut a,
+        projected_v: cv,
+        projected_a: ca,
+    } = rates_batch();
     for l in 0..LANES {
         let r = l * N..(l + 1) * N;
         match l % 4 {
@@ -329,28 +365,13 @@ fn partial_batches_mixing_consistent_noisy_nan_and_singular_frames_equal_one_fra
             }
         }
     }
-    let bad = FrameReport {
-        status: FrameStatus::NonFinite,
-        iterations: 9,
-        max_violation_before: 0.0,
-        max_violation_after: 0.0,
-    };
-    let always = RateTolerances {
-        consistent: 0.0,
-        ..Default::default()
-    };
+    let always = always_project();
     let mut seen = std::collections::HashSet::new();
     for tol in [RateTolerances::default(), always] {
         for k in 1..=LANES {
             let mut lw = LaneWorkspace::new(&model);
             let (mut vl, mut al) = (v[..k * N].to_vec(), a[..k * N].to_vec());
-            let mut rl = vec![
-                RatesReport {
-                    velocity: bad,
-                    acceleration: bad
-                };
-                k
-            ];
+            let mut rl = vec![placeholder_rates(9); k];
             project_rates_lanes(
                 &metric,
                 tol,
