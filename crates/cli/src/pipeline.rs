@@ -334,17 +334,6 @@ fn coordinate_names(model: &Model) -> Vec<String> {
         .collect()
 }
 
-/// Column k of a frames × n array.
-fn column(a: &[f64], n: usize, k: usize) -> Vec<f64> {
-    a.chunks(n).map(|r| r[k]).collect()
-}
-
-fn set_column(a: &mut [f64], n: usize, k: usize, v: &[f64]) {
-    for (r, x) in a.chunks_mut(n).zip(v) {
-        r[k] = *x;
-    }
-}
-
 /// Smooths every coordinate of `q` (frames × n): returns (q, q̇, q̈) and per-channel info.
 fn smooth_all(
     q: &[f64],
@@ -369,15 +358,15 @@ fn smooth_blocks(
     smoother: &Smoother,
     names: &[String],
 ) -> Result<Vec<(Kinematics, Vec<ChannelSmoothing>)>, PipelineError> {
-    // channel k of block b is entry b·n + k
+    // channel k of block b is entry b·n + k; rows are w = n (at least 1, to chunk by) wide
+    let w = n.max(1);
     let channels: Vec<Vec<f64>> = blocks.iter().flat_map(|q| columns(q, n)).collect();
     let mut outs = Vec::with_capacity(blocks.len());
     match smoother {
         Smoother::Spline(s) => {
             // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
             // SIMD lanes, the groups in parallel
-            let refs: Vec<&[f64]> = channels.iter().map(|c| c.as_slice()).collect();
-            let res = filter::smooth_splines(&refs, dt, s);
+            let res = filter::smooth_splines(&slices(&channels), dt, s);
             let mut done = Vec::with_capacity(res.len());
             for (e, r) in res.into_iter().enumerate() {
                 let (b, k) = (e / n, e % n);
@@ -390,8 +379,8 @@ fn smooth_blocks(
                 };
                 done.push(r);
             }
-            for (b, rs) in done.chunks(n.max(1)).enumerate() {
-                let frames = blocks[b].len() / n.max(1);
+            for (b, rs) in done.chunks(w).enumerate() {
+                let frames = blocks[b].len() / w;
                 let of = |f: fn(&filter::Smoothed) -> &[f64]| -> Vec<f64> {
                     interleave(&rs.iter().map(f).collect::<Vec<_>>(), frames)
                 };
@@ -418,7 +407,7 @@ fn smooth_blocks(
         } => {
             // each block filtered on its own (a channel error names the block's channel)
             let mut filtered = Vec::with_capacity(channels.len());
-            for block in channels.chunks(n.max(1)) {
+            for block in channels.chunks(w) {
                 filtered.extend(filter::filter_channels_parallel(block, rate, fs).map_err(
                     |e| PipelineError::Filter {
                         what: "coordinates".into(),
@@ -426,26 +415,14 @@ fn smooth_blocks(
                     },
                 )?);
             }
-            let mut rates = Vec::with_capacity(filtered.len());
-            for (e, o) in filtered.iter().enumerate() {
-                let k = e % n.max(1);
-                let d1 = deriv_nan(&o.signal, dt, 1, *derivative, &names[k])?;
-                let d2 = deriv_nan(&o.signal, dt, 2, *derivative, &names[k])?;
-                rates.push((d1, d2));
-            }
-            for (b, (fo, ro)) in filtered
-                .chunks(n.max(1))
-                .zip(rates.chunks(n.max(1)))
-                .enumerate()
-            {
-                let frames = blocks[b].len() / n.max(1);
+            for (b, fo) in filtered.chunks(w).enumerate() {
+                let frames = blocks[b].len() / w;
+                let signals: Vec<&[f64]> = fo.iter().map(|o| &o.signal[..]).collect();
+                let (qd, qdd) = derivatives(&signals, frames, dt, *derivative, names)?;
                 let kin = Kinematics {
-                    q: interleave(
-                        &fo.iter().map(|o| &o.signal[..]).collect::<Vec<_>>(),
-                        frames,
-                    ),
-                    qd: interleave(&ro.iter().map(|r| &r.0[..]).collect::<Vec<_>>(), frames),
-                    qdd: interleave(&ro.iter().map(|r| &r.1[..]).collect::<Vec<_>>(), frames),
+                    q: interleave(&signals, frames),
+                    qd,
+                    qdd,
                 };
                 let info = fo
                     .iter()
@@ -495,6 +472,31 @@ fn interleave(cols: &[&[f64]], frames: usize) -> Vec<f64> {
             }
         });
     out
+}
+
+/// First and second derivatives of the channels (channel k named `names[k]`, each `frames`
+/// long), by [`deriv_nan`], interleaved into frames × channels arrays.
+fn derivatives(
+    channels: &[&[f64]],
+    frames: usize,
+    dt: f64,
+    method: filter::Method,
+    names: &[String],
+) -> Result<(Vec<f64>, Vec<f64>), PipelineError> {
+    let (mut d1, mut d2) = (Vec::with_capacity(channels.len()), Vec::new());
+    for (x, name) in channels.iter().zip(names) {
+        d1.push(deriv_nan(x, dt, 1, method, name)?);
+        d2.push(deriv_nan(x, dt, 2, method, name)?);
+    }
+    Ok((
+        interleave(&slices(&d1), frames),
+        interleave(&slices(&d2), frames),
+    ))
+}
+
+/// Each vector as a slice.
+fn slices(v: &[Vec<f64>]) -> Vec<&[f64]> {
+    v.iter().map(|x| &x[..]).collect()
 }
 
 /// Derivative of a signal that may hold NaN runs: each finite segment separately.
@@ -840,21 +842,9 @@ fn corrected_chain(
             // The paper differentiates the corrected positions; the spline gives its own
             // rates and accelerations, which are projected as they are.
             if let Smoother::Butterworth { derivative, .. } = &settings.smoother {
-                for c in 0..n {
-                    let col = column(&k.q, n, c);
-                    set_column(
-                        &mut k.qd,
-                        n,
-                        c,
-                        &deriv_nan(&col, dt, 1, *derivative, &names[c])?,
-                    );
-                    set_column(
-                        &mut k.qdd,
-                        n,
-                        c,
-                        &deriv_nan(&col, dt, 2, *derivative, &names[c])?,
-                    );
-                }
+                let cols = columns(&k.q, n);
+                let frames = k.q.len() / n.max(1);
+                (k.qd, k.qdd) = derivatives(&slices(&cols), frames, dt, *derivative, names)?;
             }
             lap("differentiation", &mut timings);
             (k, baseline_info.to_vec(), reports)
