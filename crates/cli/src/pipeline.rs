@@ -925,19 +925,24 @@ fn corrected_chain(
                 .zip(k.qd.par_chunks_mut(n))
                 .zip(k.qdd.par_chunks_mut(n))
                 .enumerate()
-                .for_each(|(f, ((q, qd), qdd))| {
-                    let r = f * nj..(f + 1) * nj;
-                    if let Ok(st) = chain.natural(&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]) {
-                        q.copy_from_slice(&st.q);
-                        qd.copy_from_slice(&st.qd);
-                        qdd.copy_from_slice(&st.qdd);
-                    } else {
-                        // a frame the chain cannot place stays empty
-                        for x in [q, qd, qdd] {
-                            x.fill(f64::NAN);
+                .for_each_init(
+                    || chain.scratch(),
+                    |scratch, (f, ((q, qd), qdd))| {
+                        let r = f * nj..(f + 1) * nj;
+                        let out = synth::NaturalOut {
+                            q: &mut *q,
+                            qd: &mut *qd,
+                            qdd: &mut *qdd,
+                        };
+                        let (a, ad, add) = (&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]);
+                        if chain.natural_into(a, ad, add, scratch, out).is_err() {
+                            // a frame the chain cannot place stays empty
+                            for x in [q, qd, qdd] {
+                                x.fill(f64::NAN);
+                            }
                         }
-                    }
-                });
+                    },
+                );
             if settings.end_blend_s > 0.0 && frames > 1 {
                 let t_end = (frames - 1) as f64 * dt;
                 let tb = settings.end_blend_s;

@@ -86,6 +86,23 @@ pub struct ChainKinematics {
     reference: Vec<[f64; 12]>,
 }
 
+/// Per-thread buffers of [`ChainKinematics::natural_into`] ([`ChainKinematics::scratch`]).
+#[derive(Clone, Debug)]
+pub struct ChainScratch {
+    frames: Vec<Frame>,
+}
+
+/// Where [`ChainKinematics::natural_into`] writes q, q̇ and q̈ (natural coordinates).
+#[derive(Debug)]
+pub struct NaturalOut<'a> {
+    /// Natural coordinates.
+    pub q: &'a mut [f64],
+    /// Their rates.
+    pub qd: &'a mut [f64],
+    /// Their accelerations.
+    pub qdd: &'a mut [f64],
+}
+
 impl ChainKinematics {
     /// Prepares the kinematic recursion from the model's joint tree, axes and reference
     /// configuration.
@@ -163,6 +180,38 @@ impl ChainKinematics {
     /// α_c = α_p + q̈_k â + ω_p × q̇_k â; points x = o + R(x_ref − o_ref) with
     /// ẋ = ȯ + ω × d, ẍ = ö + α × d + ω × (ω × d); unit vectors likewise without o.
     pub fn natural(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<NaturalState, SynthError> {
+        let n = self.n_coords();
+        let mut st = NaturalState {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+        };
+        let out = NaturalOut {
+            q: &mut st.q,
+            qd: &mut st.qd,
+            qdd: &mut st.qdd,
+        };
+        self.natural_into(q, qd, qdd, &mut self.scratch(), out)?;
+        Ok(st)
+    }
+
+    /// The buffers [`natural_into`](Self::natural_into) needs (one per thread).
+    pub fn scratch(&self) -> ChainScratch {
+        ChainScratch {
+            frames: vec![Frame::GROUND; self.reference.len()],
+        }
+    }
+
+    /// [`natural`](Self::natural) written into `out` (each slice [`n_coords`](Self::n_coords)
+    /// long), with the body frames in `scratch`: no allocation, for a loop over frames.
+    pub fn natural_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        scratch: &mut ChainScratch,
+        out: NaturalOut<'_>,
+    ) -> Result<(), SynthError> {
         let n = self.n_joints();
         if q.len() != n || qd.len() != n || qdd.len() != n {
             return Err(SynthError::Dimension(format!(
@@ -172,8 +221,19 @@ impl ChainKinematics {
                 qdd.len()
             )));
         }
+        let nc = self.n_coords();
+        if out.q.len() != nc || out.qd.len() != nc || out.qdd.len() != nc {
+            return Err(SynthError::Dimension(format!(
+                "{nc} natural coordinates expected in the output (got {}, {}, {})",
+                out.q.len(),
+                out.qd.len(),
+                out.qdd.len()
+            )));
+        }
         let nb = self.reference.len();
-        let mut frames = vec![Frame::GROUND; nb];
+        let frames = &mut scratch.frames;
+        frames.clear();
+        frames.resize(nb, Frame::GROUND);
         for &j in &self.order {
             let pf = match self.parent[j] {
                 Some(p) => frames[p],
@@ -193,23 +253,18 @@ impl ChainKinematics {
                 o_ref: pref,
             };
         }
-        let mut st = NaturalState {
-            q: vec![0.0; NB * nb],
-            qd: vec![0.0; NB * nb],
-            qdd: vec![0.0; NB * nb],
-        };
         for (b, f) in frames.iter().enumerate() {
             let r = &self.reference[b];
             for blk in 0..4 {
                 let x0 = Vector3::new(r[3 * blk], r[3 * blk + 1], r[3 * blk + 2]);
                 let (x, xd, xdd) = if blk < 2 { f.point(&x0) } else { f.vector(&x0) };
                 let o = NB * b + 3 * blk;
-                st.q[o..o + 3].copy_from_slice(x.as_slice());
-                st.qd[o..o + 3].copy_from_slice(xd.as_slice());
-                st.qdd[o..o + 3].copy_from_slice(xdd.as_slice());
+                out.q[o..o + 3].copy_from_slice(x.as_slice());
+                out.qd[o..o + 3].copy_from_slice(xd.as_slice());
+                out.qdd[o..o + 3].copy_from_slice(xdd.as_slice());
             }
         }
-        Ok(st)
+        Ok(())
     }
 
     /// [`natural`](Self::natural) from a [`JointState`].

@@ -45,7 +45,7 @@ pub mod reference;
 pub use error::SynthError;
 pub use kinematics::{
     axis_angle, check_joint_count, joint_trajectory, natural_from_joints, natural_row,
-    natural_trajectory, ChainKinematics, NaturalState, Trajectory,
+    natural_trajectory, ChainKinematics, ChainScratch, NaturalOut, NaturalState, Trajectory,
 };
 pub use motion::{quintic_ramp, ForceComponent, JointState, Motion, TipForce, MAX_FRAMES};
 pub use noise::add_noise;

@@ -5,7 +5,9 @@ mod common;
 
 use natcoord::Constraints;
 use proptest::prelude::*;
-use synth::{generate, joint_trajectory, natural_trajectory, ChainKinematics, Motion, SynthError};
+use synth::{
+    generate, joint_trajectory, natural_trajectory, ChainKinematics, Motion, NaturalOut, SynthError,
+};
 
 #[test]
 fn json_fields_default_and_unknown_fields_are_rejected() {
@@ -210,6 +212,54 @@ fn natural_velocities_are_derivatives_of_positions() {
             assert!(((c.qd[i] - a.qd[i]) / (2.0 * h) - b.qdd[i]).abs() < 1e-6);
         }
     }
+}
+
+#[test]
+fn natural_into_with_one_scratch_equals_natural_and_rejects_wrong_lengths() {
+    // One scratch reused over a trajectory gives natural()'s values bit for bit (no state
+    // carried between frames), and an output of the wrong length is an error, nothing written.
+    let model = common::model();
+    let kin = ChainKinematics::new(&model).expect("kinematics");
+    let m = Motion::default();
+    let mut scratch = kin.scratch();
+    let n = kin.n_coords();
+    let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for k in 0..50 {
+        let js = m.joint_state(0.043 * k as f64);
+        let want = kin.natural_of(&js).expect("natural");
+        let out = NaturalOut {
+            q: &mut q,
+            qd: &mut qd,
+            qdd: &mut qdd,
+        };
+        kin.natural_into(&js.q, &js.qd, &js.qdd, &mut scratch, out)
+            .expect("natural_into");
+        assert_eq!(bits(&q), bits(&want.q), "frame {k}");
+        assert_eq!(bits(&qd), bits(&want.qd));
+        assert_eq!(bits(&qdd), bits(&want.qdd));
+    }
+    let js = m.joint_state(0.5);
+    let mut short = vec![7.0; n - 1];
+    let out = NaturalOut {
+        q: &mut q,
+        qd: &mut short,
+        qdd: &mut qdd,
+    };
+    let e = kin
+        .natural_into(&js.q, &js.qd, &js.qdd, &mut scratch, out)
+        .expect_err("short output");
+    assert!(matches!(e, SynthError::Dimension(_)), "{e}");
+    assert!(short.iter().all(|&x| x == 7.0));
+    let out = NaturalOut {
+        q: &mut q,
+        qd: &mut qd,
+        qdd: &mut qdd,
+    };
+    let e = kin
+        .natural_into(&js.q[..3], &js.qd, &js.qdd, &mut scratch, out)
+        .expect_err("three angles");
+    assert!(matches!(e, SynthError::Dimension(_)), "{e}");
 }
 
 proptest! {
