@@ -165,8 +165,8 @@ pub fn error_set(
             ];
             f_e[j].push((d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt());
         }
-        for i in 0..n {
-            pe.push(q[i] - truth.kin.q[k * n + i]);
+        for (i, &qi) in q.iter().enumerate() {
+            pe.push(qi - truth.kin.q[k * n + i]);
             ve.push(kin.qd[k * n + i] - truth.kin.qd[k * n + i]);
             ae.push(kin.qdd[k * n + i] - truth.kin.qdd[k * n + i]);
         }

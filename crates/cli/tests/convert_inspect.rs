@@ -1,6 +1,9 @@
 //! `kinecon convert` and `kinecon inspect` on the real trials; outputs read back and checked
 //! against the ezc3d reference values and the files' documented content.
 
+// Test code may unwrap (clippy.toml covers the #[test] functions, not these helpers).
+#![allow(clippy::unwrap_used)]
+
 use predicates::prelude::*;
 use std::path::PathBuf;
 

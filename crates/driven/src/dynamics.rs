@@ -18,14 +18,15 @@ pub const DEFAULT_BAUMGARTE_ALPHA: f64 = 10.0;
 pub const DEFAULT_BAUMGARTE_BETA: f64 = 10.0;
 
 /// How constraint drift is kept in check.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Stabilization {
     /// Nothing: the acceleration-level constraints alone (drift grows).
     None,
     /// Coordinate projection after each step: positions onto C(q) = 0 (Newton, METHOD
     /// eq. 20), then velocities onto C_q q̇ = 0 (eq. 21), in the metric of
-    /// [`SimulationSettings::projection`].
+    /// [`SimulationSettings::projection`]. The default.
+    #[default]
     Projection,
     /// Baumgarte: C_q q̈ = Q_d − 2α Ċ − β² C, so that C̈ + 2αĊ + β²C = 0.
     Baumgarte {
@@ -41,12 +42,6 @@ pub enum Stabilization {
         /// β, s⁻¹.
         beta: f64,
     },
-}
-
-impl Default for Stabilization {
-    fn default() -> Self {
-        Stabilization::Projection
-    }
 }
 
 impl Stabilization {

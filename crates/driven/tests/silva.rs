@@ -28,11 +28,7 @@ fn consistency(model: &natcoord::Model, k: &driven::DrivenKinematics) -> (f64, f
     (p, v, a)
 }
 
-fn angle_rms(
-    k: &driven::DrivenKinematics,
-    truth: &[(f64, Vec<f64>, Vec<f64>, Vec<f64>)],
-    which: usize,
-) -> f64 {
+fn angle_rms(k: &driven::DrivenKinematics, truth: &[TruthFrame], which: usize) -> f64 {
     let nj = k.n_joints;
     let mut s = 0.0;
     for (f, t) in truth.iter().enumerate() {

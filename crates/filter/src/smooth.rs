@@ -881,9 +881,9 @@ pub(crate) mod tests {
             },
         )
         .expect("smoothed");
-        for k in 0..200 {
+        for (k, &yk) in y.iter().enumerate() {
             let t = k as f64 * dt;
-            assert!((s.value[k] - y[k]).abs() < 2e-6);
+            assert!((s.value[k] - yk).abs() < 2e-6);
             assert!(
                 (s.rate[k] - (2.0 - 6.0 * t)).abs() < 1e-4,
                 "rate at {k}: {}",

@@ -6,7 +6,7 @@ fn main() {
     let values: Vec<f64> = (0..1_000_000)
         .map(|k| {
             let t = k as f64 * 0.001;
-            (t * 1.3).sin() * 10f64.powi((k % 5) as i32 - 2)
+            (t * 1.3).sin() * 10f64.powi(k % 5 - 2)
         })
         .collect();
     variants(&values);

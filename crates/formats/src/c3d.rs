@@ -554,8 +554,9 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<C3dTrial, FormatError> {
     };
 
     // ---- c3dio: data decoding -------------------------------------------------------
+    // the parse error is boxed: it is large, and only its Debug text is used
     let c3d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        c3dio::C3d::from_bytes(bytes)
+        c3dio::C3d::from_bytes(bytes).map_err(Box::new)
     }))
     .map_err(|_| e("data", "c3dio panicked while decoding this file".into()))?
     .map_err(|er| e("data", format!("c3dio: {er:?}")))?;

@@ -1,6 +1,9 @@
 //! C3D reading checked against independent values read with ezc3d 1.7.2
 //! (`shared/data/real/reference_values.json`) and against the files' documented content.
 
+// Test code may unwrap (clippy.toml covers the #[test] functions, not these helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 use common::*;
 use formats::c3d::{self, Baseline, PlatformOptions};

@@ -2,6 +2,9 @@
 //! Each parser must return `Ok` or `Err` — never panic, never hang, never allocate without
 //! bound (a failure here is a proptest failure with the shrunk mutation printed).
 
+// Test code may unwrap (clippy.toml covers the #[test] functions, not these helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 use common::*;
 use proptest::prelude::*;

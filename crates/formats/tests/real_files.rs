@@ -1,5 +1,8 @@
 //! Reading the real recorded trials: what their README documents about them.
 
+// Test code may unwrap (clippy.toml covers the #[test] functions, not these helpers).
+#![allow(clippy::unwrap_used)]
+
 mod common;
 use common::*;
 use formats::c3d::{self, Baseline, PlatformOptions};

@@ -534,6 +534,9 @@ pub fn check_square(model: &Model) -> Result<(), InvDynError> {
 
 /// Inverse dynamics of one frame (eq. 24–27, or eqs. 28–32 with
 /// [`Formulation::NullSpace`]). `q`, `qd`, `qdd` have n entries.
+// public API: the frame's inputs, the caller's workspace and output buffer, kept apart so a
+// loop over frames allocates nothing
+#[allow(clippy::too_many_arguments)]
 pub fn inverse_dynamics_frame(
     model: &Model,
     settings: &InvDynSettings,

@@ -32,7 +32,7 @@ fn tip_loads(body: usize) -> Vec<Vec<AppliedLoad>> {
         .collect()
 }
 
-fn flat(frames: &[(f64, Vec<f64>, Vec<f64>, Vec<f64>)]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+fn flat(frames: &[common::TruthFrame]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let mut q = Vec::new();
     let mut qd = Vec::new();
     let mut qdd = Vec::new();
@@ -171,9 +171,9 @@ fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
         assert_eq!(fa.status, invdyn::DynStatus::Solved);
         let w = model.joint_axis(0, &frames[k].1).expect("axis");
         let (ja, jb) = (&fa.joints[0], &fb.joints[0]);
-        for d in 0..3 {
+        for (d, &w_d) in w.iter().enumerate() {
             worst = worst.max((ja.force[d] - jb.force[d]).abs());
-            let m = jb.moment[d] + jb.torque[0] * w[d];
+            let m = jb.moment[d] + jb.torque[0] * w_d;
             worst = worst.max((ja.torque[d] - m).abs());
         }
         for (x, y) in fa.joints[1..].iter().zip(&fb.joints[1..]) {

@@ -23,7 +23,7 @@ fn malformed_json_names_file_and_line() {
     let pos = t.find("\"mass\": 1.5").expect("B2 mass");
     t.replace_range(pos..pos + 11, "\"mass\": 1.5,,");
     let line = t[..pos].matches('\n').count() + 1;
-    let e = Model::from_json_str(&t, "bad.json").err().expect("error");
+    let e = Model::from_json_str(&t, "bad.json").expect_err("error");
     match &e {
         ModelError::Json { file, line: l, .. } => {
             assert_eq!(file, "bad.json");
@@ -74,8 +74,7 @@ fn unknown_fields_and_missing_files_are_errors() {
     let t = example_text().replacen("\"gravity\"", "\"gravty\"", 1);
     assert!(err(&t).contains("unknown field"));
     let e = Model::from_file("/nonexistent/model.json")
-        .err()
-        .expect("error")
+        .expect_err("error")
         .to_string();
     assert!(e.contains("/nonexistent/model.json"), "{e}");
 }

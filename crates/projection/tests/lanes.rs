@@ -177,7 +177,7 @@ fn consistent_rates_are_left_as_they_are_and_the_others_projected() {
         let mut r = vec![rep0; LANES];
         project_rates_lanes(&metric, tol, &q, &mut v, &mut a, &mut r, &mut lw);
         let mut ws = Workspace::new(&model);
-        for l in 0..LANES {
+        for (l, rep_l) in r.iter().enumerate() {
             let f = l * N..(l + 1) * N;
             let (mut v1, mut a1) = (v0[f.clone()].to_vec(), a0[f.clone()].to_vec());
             let r1 = project_rates_frame_with(
@@ -191,7 +191,7 @@ fn consistent_rates_are_left_as_they_are_and_the_others_projected() {
                 &mut ws,
             );
             let skipped = l % 2 == 0 && tol.consistent > 0.0;
-            for rep in [r[l], r1] {
+            for rep in [*rep_l, r1] {
                 assert_eq!(rep.velocity.status, FrameStatus::Converged, "lane {l}");
                 assert_eq!(rep.velocity.iterations, if skipped { 0 } else { 1 });
                 assert_eq!(rep.acceleration.iterations, if skipped { 0 } else { 1 });
@@ -207,14 +207,14 @@ fn consistent_rates_are_left_as_they_are_and_the_others_projected() {
                 assert_eq!(bits(&a[f.clone()]), bits(&a0[f.clone()]));
                 assert_eq!(bits(&v1), bits(&v0[f.clone()]));
                 assert_eq!(bits(&a1), bits(&a0[f.clone()]));
-                assert!(r[l].velocity.max_violation_before < 1e-13);
+                assert!(rep_l.velocity.max_violation_before < 1e-13);
                 assert_eq!(
-                    r[l].velocity.max_violation_before,
-                    r[l].velocity.max_violation_after
+                    rep_l.velocity.max_violation_before,
+                    rep_l.velocity.max_violation_after
                 );
             } else if l % 2 == 1 {
                 assert!(
-                    r[l].velocity.max_violation_before > 1e-3,
+                    rep_l.velocity.max_violation_before > 1e-3,
                     "lane {l} was noisy"
                 );
             }
@@ -382,7 +382,7 @@ fn partial_batches_mixing_consistent_noisy_nan_and_singular_frames_equal_one_fra
                 &mut lw,
             );
             let mut ws = Workspace::new(&model);
-            for l in 0..k {
+            for (l, rep_l) in rl.iter().enumerate() {
                 let f = l * N..(l + 1) * N;
                 let (mut v1, mut a1) = (v[f.clone()].to_vec(), a[f.clone()].to_vec());
                 let r1 = project_rates_frame_with(
@@ -395,9 +395,9 @@ fn partial_batches_mixing_consistent_noisy_nan_and_singular_frames_equal_one_fra
                     &mut a1,
                     &mut ws,
                 );
-                assert_eq!(rl[l].velocity.status, r1.velocity.status, "k {k} lane {l}");
-                assert_eq!(rl[l].acceleration.status, r1.acceleration.status);
-                assert_eq!(rl[l].velocity.iterations, r1.velocity.iterations);
+                assert_eq!(rep_l.velocity.status, r1.velocity.status, "k {k} lane {l}");
+                assert_eq!(rep_l.acceleration.status, r1.acceleration.status);
+                assert_eq!(rep_l.velocity.iterations, r1.velocity.iterations);
                 seen.insert((format!("{:?}", r1.velocity.status), r1.velocity.iterations));
                 let d = vl[f.clone()]
                     .iter()

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 #[path = "../../../natcoord/tests/common/mod.rs"]
 mod base;
 #[allow(unused_imports)]
-pub use base::{model, shared, truth_natural};
+pub use base::{model, shared, truth_natural, TruthFrame};
 
 pub fn bench(name: &str) -> PathBuf {
     shared().join("bench/four_dof").join(name)
@@ -24,7 +24,7 @@ pub fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
 }
 
 /// truth_joints.csv: (time, q, qd, qdd) per frame, 4 each.
-pub fn truth_joints() -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
+pub fn truth_joints() -> Vec<TruthFrame> {
     let (h, rows) = read_csv("truth_joints.csv");
     assert_eq!(h[1], "q1");
     rows.into_iter()

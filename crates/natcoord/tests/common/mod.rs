@@ -35,8 +35,11 @@ pub fn read_csv(path: PathBuf) -> (Vec<String>, Vec<Vec<f64>>) {
     (header, rows)
 }
 
+/// One frame of a truth table: (time, q, qd, qdd).
+pub type TruthFrame = (f64, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// truth_natural.csv rows split into (time, q, qd, qdd), 48 each.
-pub fn truth_natural() -> Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)> {
+pub fn truth_natural() -> Vec<TruthFrame> {
     let (h, rows) = read_csv(shared().join("bench/four_dof/truth_natural.csv"));
     assert_eq!(h.len(), 145);
     rows.into_iter()
