@@ -492,54 +492,67 @@ pub fn uses_avx2() -> bool {
     }
 }
 
-/// Position projection of up to [`LANES`] frames at once (`q`: k frames × n, frame-major,
-/// k = `reports.len()` ≤ [`LANES`]); the same iteration, stopping rule and statuses as
-/// [`project_position_frame`](crate::project_position_frame), lane by lane.
-///
-/// # Panics
-/// If `reports.len()` is 0 or more than [`LANES`], or `q` is shorter than k × n.
-pub fn project_position_lanes(
-    metric: &Metric,
-    settings: &ProjectionSettings,
-    q: &mut [f64],
-    reports: &mut [FrameReport],
-    ws: &mut LaneWorkspace,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        #[allow(unsafe_code)]
-        // SAFETY: `position_lanes_avx2` only requires the CPU features AVX2 and FMA, which
-        // `avx2_available` has just detected at run time. Its body is safe Rust.
-        unsafe {
-            return position_lanes_avx2(metric, settings, q, reports, ws);
+/// Defines, for a lane kernel `$kernel` (`#[inline(always)]`, safe Rust), the public entry
+/// `$public` — its AVX2 + FMA build `$avx` where the CPU has those features (detected at run
+/// time), otherwise its baseline build — and `$baseline`, always the baseline build. The
+/// builds give bit-identical results (see [`uses_avx2`]).
+macro_rules! lane_dispatch {
+    (
+        $(#[$public_meta:meta])*
+        pub fn $public:ident;
+        $(#[$baseline_meta:meta])*
+        pub fn $baseline:ident;
+        fn $avx:ident => $kernel:ident($($arg:ident: $ty:ty),* $(,)?)
+    ) => {
+        $(#[$public_meta])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn $public($($arg: $ty),*) {
+            #[cfg(target_arch = "x86_64")]
+            if avx2_available() {
+                #[allow(unsafe_code)]
+                // SAFETY: the AVX2 build only requires the CPU features AVX2 and FMA, which
+                // `avx2_available` has just detected at run time. Its body is safe Rust.
+                unsafe {
+                    return $avx($($arg),*);
+                }
+            }
+            $kernel($($arg),*)
         }
-    }
-    position_lanes(metric, settings, q, reports, ws)
+
+        $(#[$baseline_meta])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn $baseline($($arg: $ty),*) {
+            $kernel($($arg),*)
+        }
+
+        /// The kernel compiled for AVX2 + FMA (selected at run time).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        #[allow(clippy::too_many_arguments)]
+        fn $avx($($arg: $ty),*) {
+            $kernel($($arg),*)
+        }
+    };
 }
 
-/// [`project_position_lanes`] always in the baseline build (SSE2 on x86-64), whatever the
-/// CPU: for comparisons and tests of the run-time dispatch.
-pub fn project_position_lanes_baseline(
-    metric: &Metric,
-    settings: &ProjectionSettings,
-    q: &mut [f64],
-    reports: &mut [FrameReport],
-    ws: &mut LaneWorkspace,
-) {
-    position_lanes(metric, settings, q, reports, ws)
-}
-
-/// [`position_lanes`] compiled for AVX2 + FMA (selected at run time).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn position_lanes_avx2(
-    metric: &Metric,
-    settings: &ProjectionSettings,
-    q: &mut [f64],
-    reports: &mut [FrameReport],
-    ws: &mut LaneWorkspace,
-) {
-    position_lanes(metric, settings, q, reports, ws)
+lane_dispatch! {
+    /// Position projection of up to [`LANES`] frames at once (`q`: k frames × n, frame-major,
+    /// k = `reports.len()` ≤ [`LANES`]); the same iteration, stopping rule and statuses as
+    /// [`project_position_frame`](crate::project_position_frame), lane by lane.
+    ///
+    /// # Panics
+    /// If `reports.len()` is 0 or more than [`LANES`], or `q` is shorter than k × n.
+    pub fn project_position_lanes;
+    /// [`project_position_lanes`] always in the baseline build (SSE2 on x86-64), whatever the
+    /// CPU: for comparisons and tests of the run-time dispatch.
+    pub fn project_position_lanes_baseline;
+    fn position_lanes_avx2 => position_lanes(
+        metric: &Metric,
+        settings: &ProjectionSettings,
+        q: &mut [f64],
+        reports: &mut [FrameReport],
+        ws: &mut LaneWorkspace,
+    )
 }
 
 #[inline(always)]
@@ -676,65 +689,28 @@ fn position_lanes(
     }
 }
 
-/// Velocity then acceleration projection (eq. 21, 22) of up to [`LANES`] frames at once,
-/// one factorisation per frame; the same results and statuses as
-/// [`project_rates_frame_with`](crate::project_rates_frame_with), lane by lane (frames
-/// already consistent to `tol.consistent` left as they are; nothing is factored when all
-/// of them are).
-///
-/// # Panics
-/// If `reports.len()` is 0 or more than [`LANES`], or a slice is shorter than k × n.
-#[allow(clippy::too_many_arguments)]
-pub fn project_rates_lanes(
-    metric: &Metric,
-    tol: RateTolerances,
-    q: &[f64],
-    qd: &mut [f64],
-    qdd: &mut [f64],
-    reports: &mut [RatesReport],
-    ws: &mut LaneWorkspace,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if avx2_available() {
-        #[allow(unsafe_code)]
-        // SAFETY: `rates_lanes_avx2` only requires AVX2 and FMA, detected just now; its body
-        // is safe Rust.
-        unsafe {
-            return rates_lanes_avx2(metric, tol, q, qd, qdd, reports, ws);
-        }
-    }
-    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
-}
-
-/// [`project_rates_lanes`] always in the baseline build (see
-/// [`project_position_lanes_baseline`]).
-#[allow(clippy::too_many_arguments)]
-pub fn project_rates_lanes_baseline(
-    metric: &Metric,
-    tol: RateTolerances,
-    q: &[f64],
-    qd: &mut [f64],
-    qdd: &mut [f64],
-    reports: &mut [RatesReport],
-    ws: &mut LaneWorkspace,
-) {
-    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
-}
-
-/// [`rates_lanes`] compiled for AVX2 + FMA (selected at run time).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-fn rates_lanes_avx2(
-    metric: &Metric,
-    tol: RateTolerances,
-    q: &[f64],
-    qd: &mut [f64],
-    qdd: &mut [f64],
-    reports: &mut [RatesReport],
-    ws: &mut LaneWorkspace,
-) {
-    rates_lanes(metric, tol, q, qd, qdd, reports, ws)
+lane_dispatch! {
+    /// Velocity then acceleration projection (eq. 21, 22) of up to [`LANES`] frames at once,
+    /// one factorisation per frame; the same results and statuses as
+    /// [`project_rates_frame_with`](crate::project_rates_frame_with), lane by lane (frames
+    /// already consistent to `tol.consistent` left as they are; nothing is factored when all
+    /// of them are).
+    ///
+    /// # Panics
+    /// If `reports.len()` is 0 or more than [`LANES`], or a slice is shorter than k × n.
+    pub fn project_rates_lanes;
+    /// [`project_rates_lanes`] always in the baseline build (see
+    /// [`project_position_lanes_baseline`]).
+    pub fn project_rates_lanes_baseline;
+    fn rates_lanes_avx2 => rates_lanes(
+        metric: &Metric,
+        tol: RateTolerances,
+        q: &[f64],
+        qd: &mut [f64],
+        qdd: &mut [f64],
+        reports: &mut [RatesReport],
+        ws: &mut LaneWorkspace,
+    )
 }
 
 #[inline(always)]
