@@ -483,7 +483,11 @@ fn derivatives(
     method: filter::Method,
     names: &[String],
 ) -> Result<(Vec<f64>, Vec<f64>), PipelineError> {
-    let (mut d1, mut d2) = (Vec::with_capacity(channels.len()), Vec::new());
+    assert_eq!(channels.len(), names.len(), "one name per channel");
+    let (mut d1, mut d2) = (
+        Vec::with_capacity(channels.len()),
+        Vec::with_capacity(channels.len()),
+    );
     for (x, name) in channels.iter().zip(names) {
         d1.push(deriv_nan(x, dt, 1, method, name)?);
         d2.push(deriv_nan(x, dt, 2, method, name)?);
@@ -843,7 +847,6 @@ fn corrected_chain(
             // rates and accelerations, which are projected as they are.
             if let Smoother::Butterworth { derivative, .. } = &settings.smoother {
                 let cols = columns(&k.q, n);
-                let frames = k.q.len() / n.max(1);
                 (k.qd, k.qdd) = derivatives(&slices(&cols), frames, dt, *derivative, names)?;
             }
             lap("differentiation", &mut timings);
@@ -936,7 +939,8 @@ fn corrected_chain(
                         };
                         let (a, ad, add) = (&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]);
                         if chain.natural_into(a, ad, add, scratch, out).is_err() {
-                            // a frame the chain cannot place stays empty
+                            // natural_into fails only on lengths (the chain and n come from
+                            // the same model, so never expected); such a frame stays empty
                             for x in [q, qd, qdd] {
                                 x.fill(f64::NAN);
                             }

@@ -29,7 +29,9 @@ fn placeholder_rates(iterations: usize) -> RatesReport {
 }
 
 /// LANES frames of the four-DOF model projected onto the manifold, noisy rates for them
-/// (not consistent), and those rates projected by the one-frame path with tolerance 0.
+/// (not consistent), and those rates projected by `project_rates` (the lane solver) with
+/// tolerance 0 — the reference of the skipping logic; the tests compare the lanes with the
+/// one-frame solver separately.
 struct RatesBatch {
     model: natcoord::Model,
     metric: Metric,

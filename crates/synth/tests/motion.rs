@@ -217,7 +217,9 @@ fn natural_velocities_are_derivatives_of_positions() {
 #[test]
 fn natural_into_with_one_scratch_equals_natural_and_rejects_wrong_lengths() {
     // One scratch reused over a trajectory gives natural()'s values bit for bit (no state
-    // carried between frames), and an output of the wrong length is an error, nothing written.
+    // carried between frames: natural() makes a fresh scratch each call; natural() itself is
+    // checked against the shared truth in tests/truth.rs and against finite differences
+    // above), and an output or input of the wrong length is an error with nothing written.
     let model = common::model();
     let kin = ChainKinematics::new(&model).expect("kinematics");
     let m = Motion::default();
@@ -239,18 +241,21 @@ fn natural_into_with_one_scratch_equals_natural_and_rejects_wrong_lengths() {
         assert_eq!(bits(&qd), bits(&want.qd));
         assert_eq!(bits(&qdd), bits(&want.qdd));
     }
+    // errors: every output keeps its sentinel
     let js = m.joint_state(0.5);
-    let mut short = vec![7.0; n - 1];
+    let untouched = |v: &[f64]| v.iter().all(|&x| x == 7.0);
+    let (mut q, mut qd, mut qdd) = (vec![7.0; n], vec![7.0; n - 1], vec![7.0; n]);
     let out = NaturalOut {
         q: &mut q,
-        qd: &mut short,
+        qd: &mut qd,
         qdd: &mut qdd,
     };
     let e = kin
         .natural_into(&js.q, &js.qd, &js.qdd, &mut scratch, out)
         .expect_err("short output");
     assert!(matches!(e, SynthError::Dimension(_)), "{e}");
-    assert!(short.iter().all(|&x| x == 7.0));
+    assert!(untouched(&q) && untouched(&qd) && untouched(&qdd));
+    let (mut q, mut qd, mut qdd) = (vec![7.0; n], vec![7.0; n], vec![7.0; n]);
     let out = NaturalOut {
         q: &mut q,
         qd: &mut qd,
@@ -260,6 +265,7 @@ fn natural_into_with_one_scratch_equals_natural_and_rejects_wrong_lengths() {
         .natural_into(&js.q[..3], &js.qd, &js.qdd, &mut scratch, out)
         .expect_err("three angles");
     assert!(matches!(e, SynthError::Dimension(_)), "{e}");
+    assert!(untouched(&q) && untouched(&qd) && untouched(&qdd));
 }
 
 proptest! {
