@@ -496,9 +496,9 @@ pub fn uses_avx2() -> bool {
 /// `$public` — its AVX2 + FMA build `$avx` where the CPU has those features (detected at run
 /// time), otherwise its baseline build — and `$baseline`, always the baseline build. The
 /// builds give bit-identical results (see `avx2_available`). One copy in the source for
-/// this crate's two kernels; the spline's kernels have the same pattern as
-/// `filter::smooth_lanes`'s `avx2_dispatch!` (AVX2 only, const-generic), and
-/// `invdyn::lanes` writes its single dispatch out (the crates share no lower crate).
+/// this crate's two kernels; `filter::smooth_lanes` has its own such macro,
+/// `avx2_dispatch!` (AVX2 only, const-generic kernels), and `invdyn::lanes` writes its
+/// single dispatch out (the crates share no lower crate to hold one copy).
 macro_rules! lane_dispatch {
     (
         $(#[$public_meta:meta])*
