@@ -263,9 +263,15 @@ impl LaneWorkspace {
     /// [`LaneWorkspace::factor`] with the C_q already evaluated (`jacobian_at_q`).
     #[inline(always)]
     fn factor_jacobian(&mut self, metric: &Metric, rank_tolerance: f64) -> [bool; LANES] {
+        let diag = self.form_y(metric);
+        self.form_g(diag);
+        self.cholesky(rank_tolerance)
+    }
+
+    /// Y = W⁻¹C_qᵀ per (row, body) pair; returns whether every K_b is diagonal.
+    #[inline(always)]
+    fn form_y(&mut self, metric: &Metric) -> bool {
         let sym = &self.sym;
-        let m = self.m;
-        // ---- Y per pair
         let mut diag = true;
         for (p, &b) in sym.pair_body.iter().enumerate() {
             let cp = &self.jv[NB * p..NB * p + NB];
@@ -285,23 +291,25 @@ impl LaneWorkspace {
                     }
                 } else {
                     diag = false;
-                    yp.fill(ZERO);
-                    let mut bits = sym.pair_mask[p];
-                    while bits != 0 {
-                        let beta = bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        for a in 0..4 {
-                            let kab = k[4 * a + beta];
-                            if kab == 0.0 {
-                                continue;
-                            }
-                            for d in 0..3 {
-                                let c = cp[3 * beta + d];
-                                let yv = &mut yp[3 * a + d];
-                                for l in 0..LANES {
-                                    yv[l] += kab * c[l];
+                    // each y entry summed in registers over the pair's nonzero 3-blocks β
+                    // (ascending, as C_q's blocks), written once
+                    let mask = sym.pair_mask[p];
+                    for a in 0..4 {
+                        for d in 0..3 {
+                            let mut acc = ZERO;
+                            let mut bits = mask;
+                            while bits != 0 {
+                                let beta = bits.trailing_zeros() as usize;
+                                bits &= bits - 1;
+                                let kab = k[4 * a + beta];
+                                if kab != 0.0 {
+                                    let c = &cp[3 * beta + d];
+                                    for l in 0..LANES {
+                                        acc[l] += kab * c[l];
+                                    }
                                 }
                             }
+                            yp[3 * a + d] = acc;
                         }
                     }
                 }
@@ -320,8 +328,14 @@ impl LaneWorkspace {
                 }
             }
         }
-        // ---- G in the packed envelope
-        for i in 0..m {
+        diag
+    }
+
+    /// G = C_q Y in the packed envelope (only the bodies' shared 3-blocks when `diag`).
+    #[inline(always)]
+    fn form_g(&mut self, diag: bool) {
+        let sym = &self.sym;
+        for i in 0..self.m {
             let base = self.env_ptr[i];
             let fi = sym.first[i];
             self.g[base..self.env_ptr[i + 1]].fill(ZERO);
@@ -347,9 +361,15 @@ impl LaneWorkspace {
             }
             self.gdiag[i] = self.g[base + i - fi];
         }
-        // ---- envelope Cholesky, row by row
+    }
+
+    /// G's envelope Cholesky factor in place, row by row, with the reciprocal pivots in
+    /// `dinv`; returns, per lane, whether G was numerically regular.
+    #[inline(always)]
+    fn cholesky(&mut self, rank_tolerance: f64) -> [bool; LANES] {
+        let sym = &self.sym;
         let mut ok = [true; LANES];
-        for i in 0..m {
+        for i in 0..self.m {
             let fi = sym.first[i];
             let bi = self.env_ptr[i];
             for j in fi..i {
