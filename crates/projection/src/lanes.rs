@@ -63,6 +63,10 @@ pub struct LaneWorkspace {
     tgt_coord: Vec<usize>,
     /// Start of each row of the packed envelope of G / L.
     env_ptr: Vec<usize>,
+    /// The row–body pairs of each body (`body_ptr[b]..body_ptr[b + 1]`) as (pair, banded
+    /// row), rows ascending: the update x ← x − Yᵀλ body by body.
+    body_ptr: Vec<usize>,
+    body_pairs: Vec<(usize, usize)>,
     jv: Vec<V>,
     y: Vec<V>,
     g: Vec<V>,
@@ -106,6 +110,17 @@ impl LaneWorkspace {
             len += i + 1 - sym.first[i];
         }
         env_ptr.push(len);
+        let mut by_body = vec![Vec::new(); n / NB];
+        for i in 0..m {
+            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
+                by_body[sym.pair_body[p]].push((p, i));
+            }
+        }
+        let mut body_ptr = vec![0];
+        for b in &by_body {
+            body_ptr.push(body_ptr.last().copied().unwrap_or(0) + b.len());
+        }
+        let body_pairs = by_body.concat();
         let np = sym.n_pairs();
         LaneWorkspace {
             n,
@@ -114,6 +129,8 @@ impl LaneWorkspace {
             tgt_row,
             tgt_coord,
             env_ptr,
+            body_ptr,
+            body_pairs,
             jv: vec![ZERO; NB * np],
             y: vec![ZERO; NB * np],
             g: vec![ZERO; len],
@@ -473,18 +490,25 @@ impl LaneWorkspace {
             Vector::Qd => &mut self.xd,
             Vector::Qdd => &mut self.xdd,
         };
-        for i in 0..m {
-            let mut lam = z[i];
+        // λ = z, zero on the frozen lanes
+        for zi in z.iter_mut() {
             for l in 0..LANES {
                 if !mask[l] {
-                    lam[l] = 0.0;
+                    zi[l] = 0.0;
                 }
             }
-            for p in sym.pair_ptr[i]..sym.pair_ptr[i + 1] {
-                let o = NB * sym.pair_body[p];
-                for k in 0..NB {
-                    mul_sub(&mut x[o + k], &lam, &self.y[NB * p + k]);
+        }
+        // body by body, each coordinate summed in registers over the body's pairs in row
+        // order (the order of a row-by-row update, so the same rounding), stored once
+        for (b, w) in self.body_ptr.windows(2).enumerate() {
+            let pairs = &self.body_pairs[w[0]..w[1]];
+            for k in 0..NB {
+                let xk = &mut x[NB * b + k];
+                let mut acc = *xk;
+                for &(p, i) in pairs {
+                    mul_sub(&mut acc, &z[i], &self.y[NB * p + k]);
                 }
+                *xk = acc;
             }
         }
     }
