@@ -67,6 +67,8 @@ pub struct LaneWorkspace {
     /// row), rows ascending: the update x ← x − Yᵀλ body by body.
     body_ptr: Vec<usize>,
     body_pairs: Vec<(usize, usize)>,
+    /// The 3-dots of each entry of G: for a general metric and for one with diagonal K_b.
+    g_dots: [GDots; 2],
     jv: Vec<V>,
     y: Vec<V>,
     g: Vec<V>,
@@ -81,6 +83,39 @@ pub struct LaneWorkspace {
     q_chord: Vec<V>,
     xd: Vec<V>,
     xdd: Vec<V>,
+}
+
+/// The 3-dot products c · y that make up each entry of G, in the order of the symbolic
+/// analysis' pair lists (pairs, then 3-blocks ascending): entry e of the G plan sums
+/// `jv[c..c + 3] · y[y..y + 3]` over `(c, y)` in `dots[ptr[e]..ptr[e + 1]]`.
+#[derive(Clone)]
+struct GDots {
+    ptr: Vec<usize>,
+    dots: Vec<(usize, usize)>,
+}
+
+impl GDots {
+    /// For every K_b diagonal (`diag`) only the 3-blocks both pairs have are summed;
+    /// otherwise the sparser factor's (Y's blocks are then dense).
+    fn new(sym: &SparseSymbolic, diag: bool) -> GDots {
+        let mut ptr = vec![0];
+        let mut dots = Vec::new();
+        for e in 0..sym.g_col.len() {
+            for &(pa, pb) in &sym.g_pp[sym.g_pp_ptr[e]..sym.g_pp_ptr[e + 1]] {
+                let mut bits = sym.pair_mask[pa];
+                if diag {
+                    bits &= sym.pair_mask[pb];
+                }
+                while bits != 0 {
+                    let o = 3 * bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    dots.push((NB * pa + o, NB * pb + o));
+                }
+            }
+            ptr.push(dots.len());
+        }
+        GDots { ptr, dots }
+    }
 }
 
 impl LaneWorkspace {
@@ -131,6 +166,7 @@ impl LaneWorkspace {
             env_ptr,
             body_ptr,
             body_pairs,
+            g_dots: [GDots::new(&sym, false), GDots::new(&sym, true)],
             jv: vec![ZERO; NB * np],
             y: vec![ZERO; NB * np],
             g: vec![ZERO; len],
@@ -352,25 +388,18 @@ impl LaneWorkspace {
     #[inline(always)]
     fn form_g(&mut self, diag: bool) {
         let sym = &self.sym;
+        let dots = &self.g_dots[usize::from(diag)];
         for i in 0..self.m {
             let base = self.env_ptr[i];
             let fi = sym.first[i];
             self.g[base..self.env_ptr[i + 1]].fill(ZERO);
             for e in sym.g_ptr[i]..sym.g_ptr[i + 1] {
                 let mut acc = ZERO;
-                for &(pa, pb) in &sym.g_pp[sym.g_pp_ptr[e]..sym.g_pp_ptr[e + 1]] {
-                    let mut bits = sym.pair_mask[pa];
-                    if diag {
-                        bits &= sym.pair_mask[pb];
-                    }
-                    while bits != 0 {
-                        let o = 3 * bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        for d in 0..3 {
-                            let (c, y) = (&self.jv[NB * pa + o + d], &self.y[NB * pb + o + d]);
-                            for l in 0..LANES {
-                                acc[l] += c[l] * y[l];
-                            }
+                for &(oc, oy) in &dots.dots[dots.ptr[e]..dots.ptr[e + 1]] {
+                    for d in 0..3 {
+                        let (c, y) = (&self.jv[oc + d], &self.y[oy + d]);
+                        for l in 0..LANES {
+                            acc[l] += c[l] * y[l];
                         }
                     }
                 }
