@@ -199,19 +199,17 @@ fn mul_sub(acc: &mut V, a: &V, b: &V) {
     }
 }
 
-/// 3-block t of the Jacobian plan at the lanes of x: `base + scale · Σ α x[s..s+3]`
-/// (base = the constant part for J(x), half of the terms for ½(J(q) + J(0)), no constant
-/// for J(x) − J(0)).
+/// Component d of 3-block t of the Jacobian plan at the lanes of x:
+/// `base + scale · Σ α x[s + d]` (base the constant part and scale 1 for J(x), scale ½ for
+/// ½(J(q) + J(0)); base 0 for J(x) − J(0)). One component at a time keeps the sum in
+/// registers.
 #[inline(always)]
-fn plan_block(sym: &SparseSymbolic, t: usize, x: &[V], base: [f64; 3], scale: f64) -> [V; 3] {
-    let mut v = [[base[0]; LANES], [base[1]; LANES], [base[2]; LANES]];
+fn plan_entry(sym: &SparseSymbolic, t: usize, d: usize, x: &[V], base: f64, scale: f64) -> V {
+    let mut v = [base; LANES];
     for e in sym.tgt_ptr[t]..sym.tgt_ptr[t + 1] {
-        let (a, s) = (scale * sym.term_coef[e], sym.term_src[e]);
-        for (d, vd) in v.iter_mut().enumerate() {
-            let xs = &x[s + d];
-            for l in 0..LANES {
-                vd[l] += a * xs[l];
-            }
+        let (a, xs) = (scale * sym.term_coef[e], &x[sym.term_src[e] + d]);
+        for l in 0..LANES {
+            v[l] += a * xs[l];
         }
     }
     v
@@ -261,9 +259,10 @@ impl LaneWorkspace {
     fn jacobian_at_q(&mut self) {
         let sym = &self.sym;
         for t in 0..sym.tgt_off.len() {
-            let v = plan_block(sym, t, &self.q, sym.tgt_const[t], 1.0);
             let o = sym.tgt_off[t];
-            self.jv[o..o + 3].copy_from_slice(&v);
+            for d in 0..3 {
+                self.jv[o + d] = plan_entry(sym, t, d, &self.q, sym.tgt_const[t][d], 1.0);
+            }
         }
     }
 
@@ -277,10 +276,10 @@ impl LaneWorkspace {
         let q = &self.q;
         for t in 0..sym.tgt_off.len() {
             // ½(J(q) + J(0)) for this 3-block = k + ½ Σ α q_s
-            let v = plan_block(sym, t, q, sym.tgt_const[t], 0.5);
             let c = self.tgt_coord[t];
             let r = &mut self.rhs[self.tgt_row[t]];
-            for (d, vd) in v.iter().enumerate() {
+            for d in 0..3 {
+                let vd = plan_entry(sym, t, d, q, sym.tgt_const[t][d], 0.5);
                 let qc = &q[c + d];
                 for l in 0..LANES {
                     r[l] += vd[l] * qc[l];
@@ -296,11 +295,11 @@ impl LaneWorkspace {
         self.qd_rhs.fill(ZERO);
         let x = &self.xd;
         for t in 0..sym.tgt_off.len() {
-            let v = plan_block(sym, t, x, [0.0; 3], 1.0);
             let c = self.tgt_coord[t];
             let r = &mut self.qd_rhs[self.tgt_row[t]];
-            for (d, vd) in v.iter().enumerate() {
-                mul_sub(r, vd, &x[c + d]);
+            for d in 0..3 {
+                let vd = plan_entry(sym, t, d, x, 0.0, 1.0);
+                mul_sub(r, &vd, &x[c + d]);
             }
         }
     }
