@@ -438,7 +438,8 @@ fn ends() {
                     for (i, d) in [&o.loads, &o.baseline_loads].iter().enumerate() {
                         let nj = truth.loads[k].len();
                         for j in 0..nj {
-                            let x = d.frames[k].joints[j].torque[0] - truth.loads[k][j].1;
+                            let x = d.frame(k).expect("frame").joints[j].torque[0]
+                                - truth.loads[k][j].1;
                             e[i] += x * x / (4.0 * nj as f64);
                         }
                     }
@@ -463,7 +464,8 @@ fn ends() {
                                 .map(|j| {
                                     format!(
                                         "{:+.2}",
-                                        d.frames[k].joints[j].torque[0] - truth.loads[k][j].1
+                                        d.frame(k).expect("frame").joints[j].torque[0]
+                                            - truth.loads[k][j].1
                                     )
                                 })
                                 .collect::<Vec<_>>()

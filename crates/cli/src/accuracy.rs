@@ -146,7 +146,7 @@ pub fn error_set(
     let mut c = vec![0.0; model.n_constraints()];
     let mut frames = 0;
     for k in sel {
-        let (Some(fd), Some(tl)) = (loads.frames.get(k), truth.loads.get(k)) else {
+        let (Some(fd), Some(tl)) = (loads.frame(k), truth.loads.get(k)) else {
             continue;
         };
         let q = &kin.q[k * n..(k + 1) * n];
@@ -241,7 +241,6 @@ impl Truth {
         let dyns = synth::reference_loads(model, r)?;
         let flat = |v: &Vec<Vec<f64>>| v.iter().flatten().copied().collect::<Vec<f64>>();
         let loads = dyns
-            .frames
             .iter()
             .map(|fd| fd.joints.iter().map(|j| (j.force, j.torque[0])).collect())
             .collect();

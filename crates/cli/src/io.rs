@@ -471,14 +471,14 @@ pub fn write_loads_csv(
 ) -> anyhow::Result<()> {
     let header = invdyn::loads_header(model);
     let width = header.len() - 1;
-    let rows = time.len().min(d.frames.len());
+    let rows = time.len().min(d.len());
     write_csv_rows(path, &header, rows, inputs, |k, row| {
         row.push(time[k]);
-        let fd = &d.frames[k];
-        if fd.status == invdyn::DynStatus::Solved {
-            invdyn::for_each_load(model, fd, |v| row.push(v));
-        } else {
-            (0..width).for_each(|_| row.push(f64::NAN));
+        match d.frame(k) {
+            Some(fd) if fd.status == invdyn::DynStatus::Solved => {
+                invdyn::for_each_load(model, fd, |v| row.push(v));
+            }
+            _ => (0..width).for_each(|_| row.push(f64::NAN)),
         }
     })
 }

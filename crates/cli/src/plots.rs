@@ -367,8 +367,7 @@ pub fn write_plots(
 
     // Fig. 13: reaction forces and torques.
     let force = |d: &invdyn::TrialDynamics, j: usize, c: usize| -> Vec<f64> {
-        d.frames
-            .iter()
+        d.iter()
             .map(|f| match (f.status, f.joints.get(j)) {
                 (invdyn::DynStatus::Solved, Some(l)) => l.force[c],
                 _ => f64::NAN,
@@ -376,8 +375,7 @@ pub fn write_plots(
             .collect()
     };
     let torque = |d: &invdyn::TrialDynamics, j: usize| -> Vec<f64> {
-        d.frames
-            .iter()
+        d.iter()
             .map(|f| match (f.status, f.joints.get(j)) {
                 (invdyn::DynStatus::Solved, Some(l)) => l.torque[0],
                 _ => f64::NAN,

@@ -187,7 +187,7 @@ fn frame_report(r: Option<&FrameReport>) -> Value {
 
 /// One frame's entry (status, iterations, max|C| before/after of every stage).
 fn frame_json(o: &Outcome, k: usize) -> Value {
-    let dynamics = |d: &invdyn::TrialDynamics| match d.frames.get(k) {
+    let dynamics = |d: &invdyn::TrialDynamics| match d.frame(k) {
         None => Value::Null,
         Some(fd) => json!({"status": fd.status, "residuals": fd.residuals}),
     };
@@ -209,8 +209,7 @@ fn frame_json(o: &Outcome, k: usize) -> Value {
 fn frame_has_problem(o: &Outcome, k: usize) -> bool {
     let bad = |r: Option<&FrameReport>| r.is_some_and(|r| r.status != FrameStatus::Converged);
     let unsolved = |d: &invdyn::TrialDynamics| {
-        d.frames
-            .get(k)
+        d.frame(k)
             .is_some_and(|f| f.status != invdyn::DynStatus::Solved)
     };
     o.flagged_frames.binary_search(&k).is_ok()
@@ -272,7 +271,7 @@ struct DynColumns {
 
 impl DynColumns {
     fn of(frames: usize, d: &invdyn::TrialDynamics) -> DynColumns {
-        let f: Vec<Option<&invdyn::FrameDynamics>> = (0..frames).map(|k| d.frames.get(k)).collect();
+        let f: Vec<Option<invdyn::FrameView>> = (0..frames).map(|k| d.frame(k)).collect();
         let res = |g: fn(&invdyn::FrameResiduals) -> f64| -> Vec<f64> {
             f.iter()
                 .map(|x| x.map_or(f64::NAN, |x| g(&x.residuals)))
@@ -399,7 +398,7 @@ pub fn frames_table(o: &Outcome) -> Vec<Vec<f64>> {
         ]),
         None => row.extend([f64::NAN; 4]),
     };
-    let dynamics = |row: &mut Vec<f64>, d: &invdyn::TrialDynamics, k: usize| match d.frames.get(k) {
+    let dynamics = |row: &mut Vec<f64>, d: &invdyn::TrialDynamics, k: usize| match d.frame(k) {
         Some(f) => row.extend([dyn_code(f.status), f.residuals.equations_of_motion]),
         None => row.extend([f64::NAN; 2]),
     };
@@ -434,9 +433,9 @@ pub fn summary_json(o: &Outcome) -> Value {
             .count()
     };
     let solved = |d: &invdyn::TrialDynamics| {
-        d.frames
+        d.statuses()
             .iter()
-            .filter(|f| f.status == invdyn::DynStatus::Solved)
+            .filter(|&&s| s == invdyn::DynStatus::Solved)
             .count()
     };
     json!({
@@ -451,7 +450,7 @@ pub fn summary_json(o: &Outcome) -> Value {
         "velocity_max_violation_after": max_of(o.rate_reports.iter().map(|r| r.velocity.max_violation_after)),
         "acceleration_max_violation_after": max_of(o.rate_reports.iter().map(|r| r.acceleration.max_violation_after)),
         "dynamics_solved": solved(&o.loads),
-        "dynamics_max_eom_residual": max_of(o.loads.frames.iter().map(|f| f.residuals.equations_of_motion)),
+        "dynamics_max_eom_residual": max_of(o.loads.residuals().iter().map(|r| r.equations_of_motion)),
         "filtered_only_dynamics_solved": solved(&o.baseline_loads),
     })
 }

@@ -154,7 +154,6 @@ fn fine_inputs(
     let torques = TorqueSeries {
         time: r.time().to_vec(),
         values: d
-            .frames
             .iter()
             .map(|f| f.joints.iter().map(|j| j.torque[0]).collect())
             .collect(),

@@ -94,7 +94,6 @@ fn fine_inputs(rate: f64) -> (driven::TorqueSeries, Vec<invdyn::ExternalForceSer
     let torques = driven::TorqueSeries {
         time: r.time().to_vec(),
         values: d
-            .frames
             .iter()
             .map(|f| f.joints.iter().map(|j| j.torque[0]).collect())
             .collect(),

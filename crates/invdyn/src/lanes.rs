@@ -17,8 +17,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::{
-    generalised_forces, inverse_dynamics_frame, joint_loads, AppliedLoad, DynStatus, FrameDynamics,
-    FrameResiduals, InvDynSettings, JointLoads, TreePlan, Workspace,
+    frame_into, generalised_forces, joint_loads, AppliedLoad, DynStatus, FrameOut, FrameResiduals,
+    FramesOut, InvDynSettings, TreePlan, Workspace,
 };
 use natcoord::{JointKind, Model, NB};
 
@@ -93,7 +93,6 @@ pub(crate) struct LaneWorkspace {
     res: Vec<V>,
     /// The one-frame workspace: its generalised-force buffers, and the fallback.
     scalar: Workspace,
-    lam: Vec<f64>,
     mu: Vec<f64>,
 }
 
@@ -112,7 +111,6 @@ impl LaneWorkspace {
             x: vec![ZERO; m + nd],
             res: vec![ZERO; n],
             scalar: Workspace::new(model),
-            lam: vec![0.0; m],
             mu: vec![0.0; nd],
         }
     }
@@ -391,14 +389,14 @@ pub(crate) struct Batch<'a, F> {
     pub(crate) loads: F,
 }
 
-/// Inverse dynamics of the `out.len() ≤ LANES` frames of `batch`; the AVX2 build where the
-/// CPU has it (chosen at run time), otherwise the baseline build. Both give bit-identical
-/// results: every operation is element-wise across lanes and no multiply-add is fused, so
-/// only the vector width differs.
+/// Inverse dynamics of the `out.len() ≤ LANES` frames of `batch`, written into `out`; the
+/// AVX2 build where the CPU has it (chosen at run time), otherwise the baseline build. Both
+/// give bit-identical results: every operation is element-wise across lanes and no
+/// multiply-add is fused, so only the vector width differs.
 pub(crate) fn inverse_dynamics_lanes<'a, F>(
     batch: &Batch<'a, F>,
     ws: &mut LaneWorkspace,
-    out: &mut [FrameDynamics],
+    out: FramesOut<'_>,
 ) where
     F: Fn(usize) -> &'a [AppliedLoad],
 {
@@ -416,7 +414,7 @@ pub(crate) fn inverse_dynamics_lanes<'a, F>(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn lanes_avx2<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, out: &mut [FrameDynamics])
+fn lanes_avx2<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, out: FramesOut<'_>)
 where
     F: Fn(usize) -> &'a [AppliedLoad],
 {
@@ -424,7 +422,7 @@ where
 }
 
 #[inline(always)]
-fn lanes_generic<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, out: &mut [FrameDynamics])
+fn lanes_generic<'a, F>(batch: &Batch<'a, F>, ws: &mut LaneWorkspace, mut out: FramesOut<'_>)
 where
     F: Fn(usize) -> &'a [AppliedLoad],
 {
@@ -452,9 +450,9 @@ where
             .all(|v| v.is_finite());
     }
     // a frame the lanes leave to the one-frame solver
-    let one_frame = |f: usize, fd: &mut FrameDynamics, sw: &mut Workspace| {
+    let one_frame = |f: usize, fo: FrameOut<'_>, sw: &mut Workspace| {
         let r = frame(f);
-        inverse_dynamics_frame(
+        frame_into(
             model,
             settings,
             &q[r.clone()],
@@ -462,12 +460,12 @@ where
             &qdd[r],
             loads(f),
             sw,
-            fd,
+            fo,
         );
     };
     let Some(src_of_fill) = ok.iter().position(|&o| o) else {
-        for (f, fd) in out.iter_mut().enumerate() {
-            one_frame(f, fd, &mut ws.scalar);
+        for f in 0..k {
+            one_frame(f, out.frame(f), &mut ws.scalar);
         }
         return;
     };
@@ -576,29 +574,27 @@ where
             }
         }
     }
-    for (l, fd) in out.iter_mut().enumerate() {
+    for l in 0..k {
+        let fo = out.frame(l);
         if !ok[l] {
-            one_frame(l, fd, &mut ws.scalar);
+            one_frame(l, fo, &mut ws.scalar);
             continue;
         }
         let r = frame(l);
-        for (i, x) in ws.x[..m].iter().enumerate() {
-            ws.lam[i] = x[l];
+        for (lam, x) in fo.lambda.iter_mut().zip(&ws.x[..m]) {
+            *lam = x[l];
         }
         for (i, x) in ws.x[m..m + nd].iter().enumerate() {
             ws.mu[i] = x[l];
         }
-        fd.joints.resize(model.joints.len(), JointLoads::default());
-        fd.lambda.clear();
-        fd.lambda.extend_from_slice(&ws.lam);
         let jv = &ws.jv;
-        joint_loads(model, &q[r], |i| jv[i][l], &ws.lam, &ws.mu, &mut fd.joints);
-        fd.residuals = FrameResiduals {
+        joint_loads(model, &q[r], |i| jv[i][l], fo.lambda, &ws.mu, fo.joints);
+        *fo.residuals = FrameResiduals {
             equations_of_motion: lane_max(&ws.res, l),
             position: pos[l],
             velocity: vel[l],
             acceleration: acc[l],
         };
-        fd.status = DynStatus::Solved;
+        *fo.status = DynStatus::Solved;
     }
 }

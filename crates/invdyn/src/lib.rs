@@ -33,7 +33,11 @@
 //! **Many frames at once.** [`inverse_dynamics`] solves the physical formulation of a
 //! tree-structured model 8 frames at a time in SIMD lanes (the same operations in the same
 //! order as [`inverse_dynamics_frame`], so the same results bit for bit, up to the sign of a
-//! zero), frame batches in parallel (rayon).
+//! zero), frame batches in parallel (rayon). Its output, [`TrialDynamics`], is allocated
+//! once per trial — flat frame-major arrays of joint loads, multipliers, residuals and
+//! statuses, which each batch writes in place (no allocation per frame) — and read frame by
+//! frame as [`FrameView`]s. [`inverse_dynamics_frame`] writes one frame into a
+//! caller-owned, reusable [`FrameDynamics`].
 //!
 //! External forces come as [`ExternalForceSeries`] (OpenSim's external-loads convention:
 //! force, point of application in the global frame, optional free moment) resampled to the
@@ -164,7 +168,8 @@ pub struct FrameResiduals {
     pub acceleration: f64,
 }
 
-/// The inverse dynamics of one frame.
+/// The inverse dynamics of one frame, owned: the output of [`inverse_dynamics_frame`]
+/// (a whole trial's are stored flat in [`TrialDynamics`]).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct FrameDynamics {
     /// Per joint, in model order.
@@ -176,6 +181,44 @@ pub struct FrameDynamics {
     pub residuals: FrameResiduals,
     /// Status.
     pub status: DynStatus,
+}
+
+impl FrameDynamics {
+    /// The frame as a [`FrameView`], the form [`TrialDynamics`] hands out.
+    pub fn view(&self) -> FrameView<'_> {
+        FrameView {
+            joints: &self.joints,
+            lambda: &self.lambda,
+            residuals: self.residuals,
+            status: self.status,
+        }
+    }
+}
+
+/// The inverse dynamics of one frame, borrowed from a [`TrialDynamics`] (or from a
+/// [`FrameDynamics`], [`FrameDynamics::view`]); the same public fields. Serialises as a
+/// [`FrameDynamics`] does (without λ).
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct FrameView<'a> {
+    /// Per joint, in model order.
+    pub joints: &'a [JointLoads],
+    /// The multipliers λ of the constraint rows (model order).
+    #[serde(skip)]
+    pub lambda: &'a [f64],
+    /// Residuals.
+    pub residuals: FrameResiduals,
+    /// Status.
+    pub status: DynStatus,
+}
+
+/// Where the solver writes one frame: a [`FrameDynamics`]' buffers or one frame of a
+/// [`TrialDynamics`]' flat storage. `joints` has one entry per joint of the model, `lambda`
+/// one per constraint row.
+pub(crate) struct FrameOut<'a> {
+    pub(crate) joints: &'a mut [JointLoads],
+    pub(crate) lambda: &'a mut [f64],
+    pub(crate) residuals: &'a mut FrameResiduals,
+    pub(crate) status: &'a mut DynStatus,
 }
 
 /// Buffers for one thread.
@@ -547,12 +590,36 @@ pub fn inverse_dynamics_frame(
     ws: &mut Workspace,
     out: &mut FrameDynamics,
 ) {
-    let (n, m, nd) = (ws.n, ws.m, ws.nd);
     out.joints.resize(model.joints.len(), JointLoads::default());
-    out.lambda.resize(m, 0.0);
+    out.lambda.resize(ws.m, 0.0);
+    let out = FrameOut {
+        joints: &mut out.joints,
+        lambda: &mut out.lambda,
+        residuals: &mut out.residuals,
+        status: &mut out.status,
+    };
+    frame_into(model, settings, q, qd, qdd, loads, ws, out);
+}
+
+/// [`inverse_dynamics_frame`] into `out` (sized for the model: one entry per joint, one per
+/// constraint row), which is all it writes.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn frame_into(
+    model: &Model,
+    settings: &InvDynSettings,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    loads: &[AppliedLoad],
+    ws: &mut Workspace,
+    out: FrameOut<'_>,
+) {
+    let (n, m, nd) = (ws.n, ws.m, ws.nd);
+    debug_assert_eq!(out.joints.len(), model.joints.len());
+    debug_assert_eq!(out.lambda.len(), m);
     let nan3 = [f64::NAN; 3];
-    let fail = |out: &mut FrameDynamics, s: DynStatus| {
-        for j in &mut out.joints {
+    let fail = |out: FrameOut<'_>, s: DynStatus| {
+        for j in out.joints.iter_mut() {
             *j = JointLoads {
                 force: nan3,
                 moment: nan3,
@@ -560,10 +627,10 @@ pub fn inverse_dynamics_frame(
             };
         }
         out.lambda.fill(f64::NAN);
-        out.status = s;
+        *out.status = s;
     };
     if q.iter().chain(qd).chain(qdd).any(|x| !x.is_finite()) {
-        out.residuals = FrameResiduals {
+        *out.residuals = FrameResiduals {
             equations_of_motion: f64::NAN,
             position: f64::NAN,
             velocity: f64::NAN,
@@ -610,7 +677,7 @@ pub fn inverse_dynamics_frame(
     }
     let drivers_ok = model.driver_rows(q, &mut ws.drv);
     if !forces_ok || !drivers_ok {
-        out.residuals = FrameResiduals {
+        *out.residuals = FrameResiduals {
             equations_of_motion: f64::NAN,
             position: pos,
             velocity: vel,
@@ -663,20 +730,11 @@ pub fn inverse_dynamics_frame(
             }
         }
         Formulation::NullSpace => nullspace::solve(
-            settings,
-            n,
-            m,
-            nd,
-            &ws.jac,
-            &ws.drv,
-            &ws.rhs,
-            &mut out.lambda,
-            mu,
-            &mut ws.qe,
+            settings, n, m, nd, &ws.jac, &ws.drv, &ws.rhs, out.lambda, mu, &mut ws.qe,
         ),
     };
     if !ok {
-        out.residuals = FrameResiduals {
+        *out.residuals = FrameResiduals {
             equations_of_motion: f64::NAN,
             position: pos,
             velocity: vel,
@@ -714,14 +772,14 @@ pub fn inverse_dynamics_frame(
         }
     }
     let eom = max_abs(res);
-    out.residuals = FrameResiduals {
+    *out.residuals = FrameResiduals {
         equations_of_motion: eom,
         position: pos,
         velocity: vel,
         acceleration: acc,
     };
-    joint_loads(model, q, |i| ws.jvals[i], &out.lambda, mu, &mut out.joints);
-    out.status = DynStatus::Solved;
+    joint_loads(model, q, |i| ws.jvals[i], out.lambda, mu, out.joints);
+    *out.status = DynStatus::Solved;
 }
 
 /// The joint loads of one frame from its multipliers (eq. 25–27): λ of the constraint rows,
@@ -778,16 +836,224 @@ pub(crate) fn joint_loads(
     }
 }
 
-/// The inverse dynamics of a whole trial.
-#[derive(Clone, Debug, Default, Serialize)]
+/// The inverse dynamics of a whole trial, stored flat and frame-major in four arrays
+/// allocated once per trial (no allocation per frame). With `nj` joints and `nr`
+/// constraint rows per frame ([`TrialDynamics::n_joints`], [`TrialDynamics::n_rows`]) and
+/// the strides `sj = nj.max(1)`, `sr = nr.max(1)`:
+///
+/// - joint loads: frames × `sj` [`JointLoads`], frame k's (model order) at
+///   `k * sj..k * sj + nj`;
+/// - multipliers λ: frames × `sr` values, frame k's (model order) at `k * sr..k * sr + nr`;
+/// - residuals and statuses: one per frame.
+///
+/// (A stride is 1 where a count is 0, so no frame's slot is empty: one unused entry per
+/// frame.) Frames are read as [`FrameView`]s ([`TrialDynamics::frame`],
+/// [`TrialDynamics::iter`]). Serialises as `{"frames": [...]}`, each frame as a
+/// [`FrameDynamics`] serialises (without λ).
+#[derive(Clone, Debug, Default)]
 pub struct TrialDynamics {
-    /// One entry per frame.
-    pub frames: Vec<FrameDynamics>,
+    /// Joints per frame.
+    n_joints: usize,
+    /// Constraint rows (multipliers λ) per frame.
+    n_rows: usize,
+    /// frames × `stride(n_joints)`.
+    joints: Vec<JointLoads>,
+    /// frames × `stride(n_rows)`.
+    lambda: Vec<f64>,
+    /// One per frame.
+    residuals: Vec<FrameResiduals>,
+    /// One per frame.
+    status: Vec<DynStatus>,
+}
+
+/// The per-frame stride of an array with `n` entries per frame (never 0).
+fn stride(n: usize) -> usize {
+    n.max(1)
+}
+
+impl TrialDynamics {
+    /// `frames` frames of `n_joints` joints and `n_rows` multipliers, every value the
+    /// default (solved, zero): the one allocation of a trial's output.
+    pub(crate) fn new(frames: usize, n_joints: usize, n_rows: usize) -> TrialDynamics {
+        TrialDynamics {
+            n_joints,
+            n_rows,
+            joints: vec![JointLoads::default(); frames * stride(n_joints)],
+            lambda: vec![0.0; frames * stride(n_rows)],
+            residuals: vec![FrameResiduals::default(); frames],
+            status: vec![DynStatus::default(); frames],
+        }
+    }
+
+    /// Number of frames.
+    pub fn len(&self) -> usize {
+        self.status.len()
+    }
+
+    /// No frames.
+    pub fn is_empty(&self) -> bool {
+        self.status.is_empty()
+    }
+
+    /// Joints per frame (the model's joints).
+    pub fn n_joints(&self) -> usize {
+        self.n_joints
+    }
+
+    /// Multipliers λ per frame (the model's constraint rows).
+    pub fn n_rows(&self) -> usize {
+        self.n_rows
+    }
+
+    /// Frame `k`, `None` past the end.
+    pub fn frame(&self, k: usize) -> Option<FrameView<'_>> {
+        (k < self.len()).then(|| self.view(k))
+    }
+
+    /// Frame `k < len()`.
+    fn view(&self, k: usize) -> FrameView<'_> {
+        let (js, rs) = (stride(self.n_joints), stride(self.n_rows));
+        FrameView {
+            joints: &self.joints[k * js..k * js + self.n_joints],
+            lambda: &self.lambda[k * rs..k * rs + self.n_rows],
+            residuals: self.residuals[k],
+            status: self.status[k],
+        }
+    }
+
+    /// The frames in order.
+    pub fn iter(&self) -> FrameIter<'_> {
+        FrameIter {
+            trial: self,
+            range: 0..self.len(),
+        }
+    }
+
+    /// The statuses, one per frame.
+    pub fn statuses(&self) -> &[DynStatus] {
+        &self.status
+    }
+
+    /// The residuals, one per frame.
+    pub fn residuals(&self) -> &[FrameResiduals] {
+        &self.residuals
+    }
+
+    /// The storage cut into consecutive batches of `frames_per_batch > 0` frames (the last
+    /// may be shorter), in parallel.
+    fn par_batches_mut(
+        &mut self,
+        frames_per_batch: usize,
+    ) -> impl IndexedParallelIterator<Item = FramesOut<'_>> + '_ {
+        let (n_joints, n_rows) = (self.n_joints, self.n_rows);
+        self.joints
+            .par_chunks_mut(stride(n_joints) * frames_per_batch)
+            .zip(
+                self.lambda
+                    .par_chunks_mut(stride(n_rows) * frames_per_batch),
+            )
+            .zip(self.residuals.par_chunks_mut(frames_per_batch))
+            .zip(self.status.par_chunks_mut(frames_per_batch))
+            .map(move |(((joints, lambda), residuals), status)| FramesOut {
+                n_joints,
+                n_rows,
+                joints,
+                lambda,
+                residuals,
+                status,
+            })
+    }
+}
+
+impl Serialize for TrialDynamics {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        struct Seq<'a>(&'a TrialDynamics);
+        impl Serialize for Seq<'_> {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                serializer.collect_seq(self.0.iter())
+            }
+        }
+        let mut st = serializer.serialize_struct("TrialDynamics", 1)?;
+        st.serialize_field("frames", &Seq(self))?;
+        st.end()
+    }
+}
+
+/// The frames of a [`TrialDynamics`] in order ([`TrialDynamics::iter`]).
+#[derive(Clone, Debug)]
+pub struct FrameIter<'a> {
+    trial: &'a TrialDynamics,
+    range: std::ops::Range<usize>,
+}
+
+impl<'a> Iterator for FrameIter<'a> {
+    type Item = FrameView<'a>;
+
+    fn next(&mut self) -> Option<FrameView<'a>> {
+        self.range.next().map(|k| self.trial.view(k))
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.range.size_hint()
+    }
+
+    fn nth(&mut self, n: usize) -> Option<FrameView<'a>> {
+        self.range.nth(n).map(|k| self.trial.view(k))
+    }
+}
+
+impl DoubleEndedIterator for FrameIter<'_> {
+    fn next_back(&mut self) -> Option<Self::Item> {
+        self.range.next_back().map(|k| self.trial.view(k))
+    }
+}
+
+impl ExactSizeIterator for FrameIter<'_> {}
+
+impl std::iter::FusedIterator for FrameIter<'_> {}
+
+impl<'a> IntoIterator for &'a TrialDynamics {
+    type Item = FrameView<'a>;
+    type IntoIter = FrameIter<'a>;
+
+    fn into_iter(self) -> FrameIter<'a> {
+        self.iter()
+    }
+}
+
+/// Consecutive frames of a [`TrialDynamics`]' storage, written by one thread.
+pub(crate) struct FramesOut<'a> {
+    n_joints: usize,
+    n_rows: usize,
+    joints: &'a mut [JointLoads],
+    lambda: &'a mut [f64],
+    residuals: &'a mut [FrameResiduals],
+    status: &'a mut [DynStatus],
+}
+
+impl FramesOut<'_> {
+    /// Number of frames.
+    pub(crate) fn len(&self) -> usize {
+        self.status.len()
+    }
+
+    /// Frame `k < len()` of the batch.
+    pub(crate) fn frame(&mut self, k: usize) -> FrameOut<'_> {
+        let (js, rs) = (stride(self.n_joints), stride(self.n_rows));
+        FrameOut {
+            joints: &mut self.joints[k * js..k * js + self.n_joints],
+            lambda: &mut self.lambda[k * rs..k * rs + self.n_rows],
+            residuals: &mut self.residuals[k],
+            status: &mut self.status[k],
+        }
+    }
 }
 
 /// Inverse dynamics of every frame, in parallel (rayon), each thread with its own
 /// [`Workspace`]. `q`, `qd`, `qdd` are frames × n (row-major); `loads[k]` are the applied
 /// loads of frame k (may be empty, or shorter than the trial: missing frames have none).
+/// The output is allocated once ([`TrialDynamics`]' flat storage) and written in place.
 ///
 /// The physical formulation of a tree-structured model without a free joint runs 8 frames
 /// at a time, one per SIMD lane (AVX2 where the CPU has it); its results equal
@@ -823,18 +1089,18 @@ pub fn inverse_dynamics(
             });
         }
     }
-    let mut out = vec![FrameDynamics::default(); frames];
+    let mut out = TrialDynamics::new(frames, model.joints.len(), model.n_constraints());
     let load_of = |k: usize| loads.get(k).map(|v| v.as_slice()).unwrap_or(&[]);
     // the physical formulation of a tree: `lanes::LANES` frames at a time in SIMD lanes
     let plan = (settings.formulation == Formulation::Physical)
         .then(|| lanes::LanePlan::new(model))
         .flatten();
     if let Some(plan) = plan {
-        out.par_chunks_mut(lanes::LANES).enumerate().for_each_init(
+        out.par_batches_mut(lanes::LANES).enumerate().for_each_init(
             || lanes::LaneWorkspace::new(model),
-            |ws, (c, fds)| {
+            |ws, (c, batch_out)| {
                 let f0 = c * lanes::LANES;
-                let s = f0 * n..(f0 + fds.len()) * n;
+                let s = f0 * n..(f0 + batch_out.len()) * n;
                 let batch = lanes::Batch {
                     model,
                     plan: &plan,
@@ -844,29 +1110,28 @@ pub fn inverse_dynamics(
                     qdd: &qdd[s],
                     loads: |k| load_of(f0 + k),
                 };
-                lanes::inverse_dynamics_lanes(&batch, ws, fds);
+                lanes::inverse_dynamics_lanes(&batch, ws, batch_out);
             },
         );
-        return Ok(TrialDynamics { frames: out });
+        return Ok(out);
     }
-    out.par_iter_mut().enumerate().for_each_init(
+    out.par_batches_mut(1).enumerate().for_each_init(
         || Workspace::new(model),
-        |ws, (k, fd)| {
+        |ws, (k, mut frame_out)| {
             let s = k * n..(k + 1) * n;
-            let l = loads.get(k).map(|v| v.as_slice()).unwrap_or(&[]);
-            inverse_dynamics_frame(
+            frame_into(
                 model,
                 settings,
                 &q[s.clone()],
                 &qd[s.clone()],
                 &qdd[s],
-                l,
+                load_of(k),
                 ws,
-                fd,
+                frame_out.frame(0),
             );
         },
     );
-    Ok(TrialDynamics { frames: out })
+    Ok(out)
 }
 
 /// Column labels of a joint-loads table in the layout of `truth_loads.csv`: `time`, per joint
@@ -896,22 +1161,22 @@ pub fn loads_header(model: &Model) -> Vec<String> {
 }
 
 /// One row of the joint-loads table (without time), matching [`loads_header`].
-pub fn loads_row(model: &Model, fd: &FrameDynamics) -> Vec<f64> {
+pub fn loads_row(model: &Model, fd: FrameView<'_>) -> Vec<f64> {
     let mut r = Vec::new();
     for_each_load(model, fd, |v| r.push(v));
     r
 }
 
 /// The values of [`loads_row`], in order, passed to `f` (no row built).
-pub fn for_each_load(model: &Model, fd: &FrameDynamics, mut f: impl FnMut(f64)) {
-    for (j, jl) in model.joints.iter().zip(&fd.joints) {
+pub fn for_each_load(model: &Model, fd: FrameView<'_>, mut f: impl FnMut(f64)) {
+    for (j, jl) in model.joints.iter().zip(fd.joints) {
         jl.force.iter().for_each(|&v| f(v));
         match j.kind {
             JointKind::Revolute => f(jl.torque[0]),
             JointKind::Spherical | JointKind::Free => jl.torque.iter().for_each(|&v| f(v)),
         }
     }
-    for jl in &fd.joints {
+    for jl in fd.joints {
         jl.moment.iter().for_each(|&v| f(v));
     }
 }
@@ -957,5 +1222,128 @@ mod tests {
             }
         }
         assert!(a.residuals.equations_of_motion < 1e-10);
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// Everything of a frame as bits: status, λ, joint loads, residuals.
+    fn frame_bits(f: FrameView<'_>) -> (DynStatus, Vec<u64>, Vec<u64>, Vec<u64>) {
+        let joints: Vec<f64> = f
+            .joints
+            .iter()
+            .flat_map(|j| j.force.iter().chain(&j.moment).chain(&j.torque).copied())
+            .collect();
+        let r = &f.residuals;
+        (
+            f.status,
+            bits(f.lambda),
+            bits(&joints),
+            bits(&[
+                r.equations_of_motion,
+                r.position,
+                r.velocity,
+                r.acceleration,
+            ]),
+        )
+    }
+
+    #[test]
+    fn a_trial_stored_flat_equals_the_one_frame_solver_frame_by_frame() {
+        let model = Model::from_json_str(
+            include_str!("../../../examples/four_dof/model.json"),
+            "four_dof",
+        )
+        .expect("model");
+        let n = model.n_coords();
+        // 21 frames: two full batches of lanes and a partial one; frame 5 has a NaN
+        // velocity, frames 16–20 (the whole last batch) a NaN position
+        let frames = 21;
+        let q0 = model.reference_q();
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut e = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..frames {
+            q.extend(q0.iter().map(|v| v + 1e-3 * e()));
+            qd.extend((0..n).map(|_| e()));
+            qdd.extend((0..n).map(|_| 5.0 * e()));
+        }
+        qd[5 * n + 2] = f64::NAN;
+        for k in 16..frames {
+            q[k * n + 7] = f64::NAN;
+        }
+        let loads: Vec<Vec<AppliedLoad>> = (0..frames)
+            .map(|k| {
+                vec![AppliedLoad {
+                    body: 3,
+                    force: [1.0 + k as f64, -2.0, 3.0],
+                    point: [0.4, 0.0, -0.8],
+                    torque: [0.1, 0.0, 0.2],
+                }]
+            })
+            .collect();
+        // the lanes (physical) and the frame-by-frame path (null space)
+        for formulation in [Formulation::Physical, Formulation::NullSpace] {
+            let s = InvDynSettings {
+                formulation,
+                ..Default::default()
+            };
+            let trial = inverse_dynamics(&model, &s, &q, &qd, &qdd, &loads).expect("trial");
+            assert_eq!(trial.len(), frames);
+            assert!(!trial.is_empty());
+            assert_eq!(trial.iter().len(), frames);
+            assert_eq!(
+                (trial.n_joints(), trial.n_rows()),
+                (model.joints.len(), model.n_constraints())
+            );
+            assert!(trial.frame(frames).is_none(), "frame(len) is past the end");
+            let mut ws = Workspace::new(&model);
+            let mut one = Vec::new();
+            for (k, l) in loads.iter().enumerate() {
+                let r = k * n..(k + 1) * n;
+                let mut fd = FrameDynamics::default();
+                inverse_dynamics_frame(
+                    &model,
+                    &s,
+                    &q[r.clone()],
+                    &qd[r.clone()],
+                    &qdd[r],
+                    l,
+                    &mut ws,
+                    &mut fd,
+                );
+                let view = trial.frame(k).expect("frame k < len");
+                assert_eq!(view.joints.len(), model.joints.len());
+                assert_eq!(view.lambda.len(), model.n_constraints());
+                assert_eq!(
+                    frame_bits(view),
+                    frame_bits(fd.view()),
+                    "{formulation:?}, frame {k}"
+                );
+                one.push(fd);
+            }
+            for (k, (a, b)) in trial.iter().zip(&one).enumerate() {
+                assert_eq!(frame_bits(a), frame_bits(b.view()), "iter, frame {k}");
+            }
+            let statuses: Vec<DynStatus> = one.iter().map(|f| f.status).collect();
+            assert_eq!(trial.statuses(), &statuses[..]);
+            assert_eq!(statuses[4], DynStatus::Solved);
+            assert_eq!(statuses[5], DynStatus::NonFinite);
+            assert!(statuses[16..].iter().all(|&s| s == DynStatus::NonFinite));
+            // serialised as a list of frames, each as its FrameDynamics
+            assert_eq!(
+                serde_json::to_value(&trial).expect("json"),
+                serde_json::json!({ "frames": one })
+            );
+        }
+        let empty = inverse_dynamics(&model, &InvDynSettings::default(), &[], &[], &[], &[])
+            .expect("no frames");
+        assert!(empty.is_empty() && empty.frame(0).is_none() && empty.iter().next().is_none());
     }
 }

@@ -64,7 +64,7 @@ fn physical_formulation_matches_truth_loads_in_every_frame() {
         "joint_loads layout starts like truth_loads.csv"
     );
     let mut worst = 0.0f64;
-    for (fd, row) in r.frames.iter().zip(&rows) {
+    for (fd, row) in r.iter().zip(&rows) {
         assert_eq!(fd.status, invdyn::DynStatus::Solved);
         let mine = invdyn::loads_row(&model, fd);
         for (a, b) in mine.iter().zip(&row[1..]) {
@@ -90,10 +90,10 @@ fn null_space_bases_from_svd_and_qr_give_the_same_split_and_the_physical_torques
             ..Default::default()
         };
         let (_, ns) = solve(&s);
-        for (a, b) in ns.frames.iter().zip(&phys.frames) {
+        for (a, b) in ns.iter().zip(&phys) {
             assert_eq!(a.status, invdyn::DynStatus::Solved);
             assert!(a.residuals.equations_of_motion < 1e-9);
-            for (ja, jb) in a.joints.iter().zip(&b.joints) {
+            for (ja, jb) in a.joints.iter().zip(b.joints) {
                 worst_tau = worst_tau.max((ja.torque[0] - jb.torque[0]).abs());
             }
         }
@@ -105,8 +105,8 @@ fn null_space_bases_from_svd_and_qr_give_the_same_split_and_the_physical_torques
     );
     // Same λ (hence the same F_c = C_qᵀλ and F_f = rhs − F_c) from both bases.
     let mut worst_l = 0.0f64;
-    for (a, b) in per_method[0].frames.iter().zip(&per_method[1].frames) {
-        for (x, y) in a.lambda.iter().zip(&b.lambda) {
+    for (a, b) in per_method[0].iter().zip(&per_method[1]) {
+        for (x, y) in a.lambda.iter().zip(b.lambda) {
             worst_l = worst_l.max((x - y).abs());
         }
     }
@@ -127,8 +127,8 @@ fn null_space_multipliers_are_not_the_physical_reactions() {
     };
     let (_, ns) = solve(&s);
     let mut worst = 0.0f64;
-    for (a, b) in ns.frames.iter().zip(&phys.frames) {
-        for (ja, jb) in a.joints.iter().zip(&b.joints) {
+    for (a, b) in ns.iter().zip(&phys) {
+        for (ja, jb) in a.joints.iter().zip(b.joints) {
             for d in 0..3 {
                 worst = worst.max((ja.force[d] - jb.force[d]).abs());
             }
@@ -167,7 +167,7 @@ fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
     let a = invdyn::inverse_dynamics(&free, &s, &q, &qd, &qdd, &loads).expect("free");
     let (model, b) = solve(&s);
     let mut worst = 0.0f64;
-    for (k, (fa, fb)) in a.frames.iter().zip(&b.frames).enumerate() {
+    for (k, (fa, fb)) in a.iter().zip(&b).enumerate() {
         assert_eq!(fa.status, invdyn::DynStatus::Solved);
         let w = model.joint_axis(0, &frames[k].1).expect("axis");
         let (ja, jb) = (&fa.joints[0], &fb.joints[0]);
@@ -217,16 +217,16 @@ fn frame_by_frame(
 
 /// The same status, and for a solved frame the same multipliers, joint loads and residuals
 /// bit for bit.
-fn assert_same_frames(a: &[invdyn::FrameDynamics], b: &[invdyn::FrameDynamics]) {
+fn assert_same_frames(a: &invdyn::TrialDynamics, b: &[invdyn::FrameDynamics]) {
     assert_eq!(a.len(), b.len());
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+    for (k, (x, y)) in a.iter().zip(b.iter().map(|f| f.view())).enumerate() {
         assert_eq!(x.status, y.status, "frame {k}: status");
         if x.status != invdyn::DynStatus::Solved {
             continue;
         }
-        assert_eq!(bits(&x.lambda), bits(&y.lambda), "frame {k}: λ");
-        for (j, (u, v)) in x.joints.iter().zip(&y.joints).enumerate() {
+        assert_eq!(bits(x.lambda), bits(y.lambda), "frame {k}: λ");
+        for (j, (u, v)) in x.joints.iter().zip(y.joints).enumerate() {
             for (p, q) in [
                 (&u.force, &v.force),
                 (&u.moment, &v.moment),
@@ -235,7 +235,7 @@ fn assert_same_frames(a: &[invdyn::FrameDynamics], b: &[invdyn::FrameDynamics]) 
                 assert_eq!(bits(p), bits(q), "frame {k}, joint {j}");
             }
         }
-        let r = |f: &invdyn::FrameDynamics| {
+        let r = |f: invdyn::FrameView| {
             let r = &f.residuals;
             bits(&[
                 r.equations_of_motion,
@@ -270,7 +270,7 @@ fn a_trial_solved_in_lanes_equals_the_one_frame_solver_bit_for_bit() {
         let lanes = invdyn::inverse_dynamics(&model, &s, a, b, c, &loads).expect("lanes");
         let one = frame_by_frame(&model, &s, (a, b, c), &loads);
         assert!(one.iter().all(|f| f.status == invdyn::DynStatus::Solved));
-        assert_same_frames(&lanes.frames, &one);
+        assert_same_frames(&lanes, &one);
     }
 }
 
@@ -295,7 +295,7 @@ fn bad_frames_in_a_batch_get_the_one_frame_status_and_leave_their_neighbours_unc
     }
     let lanes = invdyn::inverse_dynamics(&model, &s, &q, &qd, &qdd, &loads).expect("lanes");
     let one = frame_by_frame(&model, &s, (&q, &qd, &qdd), &loads);
-    assert_same_frames(&lanes.frames, &one);
+    assert_same_frames(&lanes, &one);
     for k in [3, 10, 17, 24, 31] {
         assert_ne!(one[k].status, invdyn::DynStatus::Solved, "frame {k} is bad");
     }

@@ -172,14 +172,15 @@ pub fn reference_loads(
         &flat(&nat.qdd),
         &loads,
     )?;
-    if let Some(k) = dynamics
-        .frames
+    if let Some((k, status)) = dynamics
+        .statuses()
         .iter()
-        .position(|f| f.status != invdyn::DynStatus::Solved)
+        .enumerate()
+        .find(|(_, &s)| s != invdyn::DynStatus::Solved)
     {
         return Err(SynthError::InverseDynamicsFrame {
             frame: k,
-            status: format!("{:?}", dynamics.frames[k].status),
+            status: format!("{status:?}"),
         });
     }
     Ok(dynamics)
@@ -208,7 +209,7 @@ pub fn loads_table(
     header.truncate(1 + width);
     let rows = time
         .iter()
-        .zip(&dynamics.frames)
+        .zip(dynamics)
         .map(|(&t, fd)| {
             let mut r = vec![t];
             r.extend(invdyn::loads_row(model, fd).into_iter().take(width));

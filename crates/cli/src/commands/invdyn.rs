@@ -3,9 +3,8 @@
 //! with optional external forces (OpenSim external-loads MOT).
 //!
 //! Writes `DIR/joint_loads.csv` (layout of `truth_loads.csv`: `invdyn::loads_header`) and
-//! `DIR/residuals.csv`: per frame `solved` (1/0) and the residuals of
-//! `invdyn::FrameDynamics::residuals` — equations of motion, positions |C|, velocities
-//! |C_q q̇|, accelerations |C_q q̈ − Q_d|.
+//! `DIR/residuals.csv`: per frame `solved` (1/0) and its `invdyn::FrameResiduals` —
+//! equations of motion, positions |C|, velocities |C_q q̇|, accelerations |C_q q̈ − Q_d|.
 
 use anyhow::{bail, Context};
 use invdyn::{ExternalForceSeries, Formulation, InvDynSettings, NullSpaceMethod};
@@ -102,7 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .collect();
     let rows: Vec<Vec<f64>> = time
         .iter()
-        .zip(&dynamics.frames)
+        .zip(&dynamics)
         .map(|(&t, f)| {
             let r = &f.residuals;
             vec![
@@ -123,15 +122,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     cli::io::write_csv(&p_res, &header, &rows, &inputs)?;
 
     let solved = dynamics
-        .frames
+        .statuses()
         .iter()
-        .filter(|f| f.status == invdyn::DynStatus::Solved)
+        .filter(|&&s| s == invdyn::DynStatus::Solved)
         .count();
     let max = |g: fn(&invdyn::FrameResiduals) -> f64| {
         dynamics
-            .frames
+            .residuals()
             .iter()
-            .map(|f| g(&f.residuals))
+            .map(g)
             .filter(|x| x.is_finite())
             .fold(0.0, f64::max)
     };
