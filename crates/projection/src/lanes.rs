@@ -232,22 +232,33 @@ fn store_lane(src: &[V], dst: &mut [f64], l: usize) {
     }
 }
 
+/// Per lane, whether every entry of x is finite (all lanes at once, in vector instructions).
 #[inline(always)]
-fn lane_finite(x: &[V], l: usize) -> bool {
-    x.iter().all(|v| v[l].is_finite())
+fn finite_lanes(x: &[V]) -> [bool; LANES] {
+    let mut fin = [true; LANES];
+    for v in x {
+        for l in 0..LANES {
+            fin[l] &= v[l].is_finite();
+        }
+    }
+    fin
 }
 
-/// NaN-propagating max |x| of lane l.
+/// Per lane, the NaN-propagating max |x| (all lanes at once, in vector instructions).
 #[inline(always)]
-fn lane_max_abs(x: &[V], l: usize) -> f64 {
-    let mut m = 0.0f64;
+fn max_abs_lanes(x: &[V]) -> V {
+    let mut m = ZERO;
+    let mut nan = [false; LANES];
     for v in x {
-        let a = v[l].abs();
-        if a.is_nan() {
-            return f64::NAN;
+        for l in 0..LANES {
+            let a = v[l].abs();
+            nan[l] |= a.is_nan();
+            m[l] = if a > m[l] { a } else { m[l] };
         }
-        if a > m {
-            m = a;
+    }
+    for l in 0..LANES {
+        if nan[l] {
+            m[l] = f64::NAN;
         }
     }
     m
@@ -278,13 +289,17 @@ impl LaneWorkspace {
             // ½(J(q) + J(0)) for this 3-block = k + ½ Σ α q_s
             let c = self.tgt_coord[t];
             let r = &mut self.rhs[self.tgt_row[t]];
+            // summed in a local and stored once: written through `r` directly, the
+            // compiler would have to assume that r and q overlap and go lane by lane
+            let mut acc = *r;
             for d in 0..3 {
                 let vd = plan_entry(sym, t, d, q, sym.tgt_const[t][d], 0.5);
                 let qc = &q[c + d];
                 for l in 0..LANES {
-                    r[l] += vd[l] * qc[l];
+                    acc[l] += vd[l] * qc[l];
                 }
             }
+            *r = acc;
         }
     }
 
@@ -297,10 +312,13 @@ impl LaneWorkspace {
         for t in 0..sym.tgt_off.len() {
             let c = self.tgt_coord[t];
             let r = &mut self.qd_rhs[self.tgt_row[t]];
+            // through a local (see `eval_c`)
+            let mut acc = *r;
             for d in 0..3 {
                 let vd = plan_entry(sym, t, d, x, 0.0, 1.0);
-                mul_sub(r, &vd, &x[c + d]);
+                mul_sub(&mut acc, &vd, &x[c + d]);
             }
+            *r = acc;
         }
     }
 
@@ -336,9 +354,13 @@ impl LaneWorkspace {
                     for a in 0..4 {
                         let kaa = k[5 * a];
                         for d in 0..3 {
-                            for l in 0..LANES {
-                                yp[3 * a + d][l] = kaa * cp[3 * a + d][l];
+                            // built in a local, so the compiler need not fear that y and
+                            // C_q overlap (it would then go lane by lane)
+                            let mut v = cp[3 * a + d];
+                            for x in v.iter_mut() {
+                                *x *= kaa;
                             }
+                            yp[3 * a + d] = v;
                         }
                     }
                 } else {
@@ -438,14 +460,23 @@ impl LaneWorkspace {
                 mul_sub(&mut d, &a, &a);
             }
             let gd = self.gdiag[i];
+            // one simple loop per step, so each becomes vector instructions (vector square
+            // roots and divisions instead of sixteen scalar ones)
+            let mut good = [false; LANES];
+            for l in 0..LANES {
+                good[l] = d[l] > rank_tolerance * gd[l] && d[l].is_finite();
+            }
             let mut li = ZERO;
+            for l in 0..LANES {
+                ok[l] &= good[l];
+                // a failed lane continues on a harmless pivot; its result is not used
+                li[l] = if good[l] { d[l] } else { 1.0 };
+            }
+            for v in li.iter_mut() {
+                *v = v.sqrt();
+            }
             let mut di = ZERO;
             for l in 0..LANES {
-                let good = d[l] > rank_tolerance * gd[l] && d[l].is_finite();
-                ok[l] &= good;
-                // a failed lane continues on a harmless pivot; its result is not used
-                let dl = if good { d[l] } else { 1.0 };
-                li[l] = dl.sqrt();
                 di[l] = 1.0 / li[l];
             }
             self.g[bi + i - fi] = li;
@@ -648,12 +679,13 @@ fn position_lanes(
     let mut active = [false; LANES];
     let mut before = [f64::NAN; LANES];
     ws.eval_c();
+    let (fin, mx) = (finite_lanes(&ws.q), max_abs_lanes(&ws.rhs));
     for l in 0..k {
-        if !lane_finite(&ws.q, l) {
+        if !fin[l] {
             reports[l] = FrameReport::bad(FrameStatus::NonFinite, f64::NAN);
             continue;
         }
-        before[l] = lane_max_abs(&ws.rhs, l);
+        before[l] = mx[l];
         if !before[l].is_finite() {
             reports[l] = FrameReport::bad(FrameStatus::NonFinite, before[l]);
             continue;
@@ -710,17 +742,19 @@ fn position_lanes(
         }
         ws.eval_c();
         let mut v = [f64::NAN; LANES];
+        let mx = max_abs_lanes(&ws.rhs);
         for l in 0..k {
             if active[l] {
-                v[l] = lane_max_abs(&ws.rhs, l);
+                v[l] = mx[l];
             }
         }
         // chord corrections with the same factorisation; one that does not reduce max|C|
         // is undone and ends that lane's chords
         let mut chording = active;
         for _ in 0..settings.chord_steps {
+            let fin = finite_lanes(&ws.q);
             for l in 0..k {
-                if chording[l] && (!(v[l] >= settings.tolerance) || !lane_finite(&ws.q, l)) {
+                if chording[l] && (!(v[l] >= settings.tolerance) || !fin[l]) {
                     chording[l] = false;
                 }
             }
@@ -731,11 +765,12 @@ fn position_lanes(
             ws.rhs_saved.copy_from_slice(&ws.rhs);
             ws.correct(Vector::Q, chording);
             ws.eval_c();
+            let mx = max_abs_lanes(&ws.rhs);
             for l in 0..k {
                 if !chording[l] {
                     continue;
                 }
-                let vn = lane_max_abs(&ws.rhs, l);
+                let vn = mx[l];
                 if vn < v[l] {
                     v[l] = vn;
                 } else {
@@ -749,11 +784,12 @@ fn position_lanes(
                 }
             }
         }
+        let fin = finite_lanes(&ws.q);
         for l in 0..k {
             if !active[l] {
                 continue;
             }
-            if !v[l].is_finite() || !lane_finite(&ws.q, l) {
+            if !v[l].is_finite() || !fin[l] {
                 store_lane(&ws.q_prev, &mut q[l * n..(l + 1) * n], l);
                 reports[l] = finish(l, FrameStatus::NonFinite, iterations[l], v[l]);
                 active[l] = false;
@@ -813,8 +849,13 @@ fn rates_lanes(
         velocity: r,
         acceleration: r,
     };
+    let (fd, fdd, fq) = (
+        finite_lanes(&ws.xd),
+        finite_lanes(&ws.xdd),
+        finite_lanes(&ws.q),
+    );
     for l in 0..k {
-        if !lane_finite(&ws.xd, l) || !lane_finite(&ws.xdd, l) || !lane_finite(&ws.q, l) {
+        if !fd[l] || !fdd[l] || !fq[l] {
             reports[l] = both(FrameReport::bad(FrameStatus::NonFinite, f64::NAN));
         } else {
             valid[l] = true;
@@ -829,14 +870,10 @@ fn rates_lanes(
     ws.eval_qd();
     ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
-    let mut ab = [0.0; LANES];
-    for l in 0..k {
-        ab[l] = lane_max_abs(&ws.rhs, l);
-    }
+    let mut ab = max_abs_lanes(&ws.rhs);
     ws.jacobian_mul(Vector::Qd);
-    let mut vb = [0.0; LANES];
+    let vb = max_abs_lanes(&ws.rhs);
     for l in 0..k {
-        vb[l] = lane_max_abs(&ws.rhs, l);
         if valid[l] && already_consistent(vb[l], ab[l], tol.consistent) {
             reports[l] = RatesReport {
                 velocity: consistent_report(vb[l]),
@@ -862,26 +899,26 @@ fn rates_lanes(
     ws.correct(Vector::Qd, valid);
     ws.jacobian_mul(Vector::Qd);
     let mut vel = [None; LANES];
+    let va = max_abs_lanes(&ws.rhs);
     for l in 0..k {
         if valid[l] {
-            vel[l] = Some(linear_report(vb[l], lane_max_abs(&ws.rhs, l)));
+            vel[l] = Some(linear_report(vb[l], va[l]));
         }
     }
     // accelerations (eq. 22) with Q_d(q, q̇*)
     ws.eval_qd();
     ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
-    for l in 0..k {
-        ab[l] = lane_max_abs(&ws.rhs, l);
-    }
+    ab = max_abs_lanes(&ws.rhs);
     ws.correct(Vector::Qdd, valid);
     ws.jacobian_mul(Vector::Qdd);
     sub_qd(ws);
+    let aa = max_abs_lanes(&ws.rhs);
     for l in 0..k {
         if let Some(v) = vel[l] {
             reports[l] = RatesReport {
                 velocity: v,
-                acceleration: linear_report(ab[l], lane_max_abs(&ws.rhs, l)),
+                acceleration: linear_report(ab[l], aa[l]),
             };
             store_lane(&ws.xd, &mut qd[l * n..(l + 1) * n], l);
             store_lane(&ws.xdd, &mut qdd[l * n..(l + 1) * n], l);
@@ -892,9 +929,12 @@ fn rates_lanes(
 #[inline(always)]
 fn sub_qd(ws: &mut LaneWorkspace) {
     for (r, d) in ws.rhs.iter_mut().zip(&ws.qd_rhs) {
+        // through a local (see `eval_c`)
+        let mut v = *r;
         for l in 0..LANES {
-            r[l] -= d[l];
+            v[l] -= d[l];
         }
+        *r = v;
     }
 }
 
