@@ -69,6 +69,9 @@ pub struct LaneWorkspace {
     body_pairs: Vec<(usize, usize)>,
     /// The 3-dots of each entry of G: for a general metric and for one with diagonal K_b.
     g_dots: [GDots; 2],
+    /// Whether row i's envelope has places that are no entry of G (zero-filled before the
+    /// entries are written; elsewhere every place is written).
+    g_gaps: Vec<bool>,
     jv: Vec<V>,
     y: Vec<V>,
     g: Vec<V>,
@@ -77,7 +80,6 @@ pub struct LaneWorkspace {
     rhs: Vec<V>,
     rhs_saved: Vec<V>,
     qd_rhs: Vec<V>,
-    z: Vec<V>,
     q: Vec<V>,
     q_prev: Vec<V>,
     q_chord: Vec<V>,
@@ -156,6 +158,14 @@ impl LaneWorkspace {
             body_ptr.push(body_ptr.last().copied().unwrap_or(0) + b.len());
         }
         let body_pairs = by_body.concat();
+        let g_gaps = (0..m)
+            .map(|i| {
+                let mut cols: Vec<usize> = sym.g_col[sym.g_ptr[i]..sym.g_ptr[i + 1]].to_vec();
+                cols.sort_unstable();
+                cols.dedup();
+                cols != (sym.first[i]..=i).collect::<Vec<_>>()
+            })
+            .collect();
         let np = sym.n_pairs();
         LaneWorkspace {
             n,
@@ -167,6 +177,7 @@ impl LaneWorkspace {
             body_ptr,
             body_pairs,
             g_dots: [GDots::new(&sym, false), GDots::new(&sym, true)],
+            g_gaps,
             jv: vec![ZERO; NB * np],
             y: vec![ZERO; NB * np],
             g: vec![ZERO; len],
@@ -175,7 +186,6 @@ impl LaneWorkspace {
             rhs: vec![ZERO; m],
             rhs_saved: vec![ZERO; m],
             qd_rhs: vec![ZERO; m],
-            z: vec![ZERO; m],
             q: vec![ZERO; n],
             q_prev: vec![ZERO; n],
             q_chord: vec![ZERO; n],
@@ -413,7 +423,9 @@ impl LaneWorkspace {
         for i in 0..self.m {
             let base = self.env_ptr[i];
             let fi = sym.first[i];
-            self.g[base..self.env_ptr[i + 1]].fill(ZERO);
+            if self.g_gaps[i] {
+                self.g[base..self.env_ptr[i + 1]].fill(ZERO);
+            }
             for e in sym.g_ptr[i]..sym.g_ptr[i + 1] {
                 let mut acc = ZERO;
                 for &(oc, oy) in &dots.dots[dots.ptr[e]..dots.ptr[e + 1]] {
@@ -510,13 +522,13 @@ impl LaneWorkspace {
     }
 
     /// x ← x − Yᵀ G⁻¹ rhs on the lanes in `mask` (the others are left exactly as they are);
-    /// x = q, q̇ or q̈.
+    /// x = q, q̇ or q̈. The solves run in place: `rhs` is used up (it holds the masked λ
+    /// afterwards).
     #[inline(always)]
     fn correct(&mut self, which: Vector, mask: [bool; LANES]) {
         let sym = &self.sym;
         let m = self.m;
-        let z = &mut self.z;
-        z.copy_from_slice(&self.rhs);
+        let z = &mut self.rhs;
         for i in 0..m {
             let fi = sym.first[i];
             let bi = self.env_ptr[i];
