@@ -4,10 +4,14 @@
 //! Every frame of a trial has the same constraint structure, so the symbolic analysis of
 //! [`SparseSymbolic`] (Jacobian plan, row order, envelope, G pair lists) can drive
 //! [`LANES`] frames at the same time: every scalar of [`SparseSolver`](crate::SparseSolver)
-//! becomes a `[f64; LANES]`, the loops keep their trip counts, and the compiler turns the
-//! innermost lane loop into vector instructions. What bounds the one-frame solver — short
-//! loops (3-blocks, envelope rows of 1–15) whose dependency chains leave the core idle — is
-//! shared by the lanes: each loop iteration now carries `LANES` independent chains.
+//! becomes a `[f64; LANES]`, and the compiler turns the innermost lane loop into vector
+//! instructions. What bounds the one-frame solver — short loops (3-blocks, envelope rows of
+//! 1–15) whose dependency chains leave the core idle — is shared by the lanes: each loop
+//! iteration now carries `LANES` independent chains. Some loops are ordered differently from
+//! the one-frame solver's (the update x ← x − Yᵀλ body by body, G from precomputed lists of
+//! 3-dots, one component of a Jacobian 3-block at a time) so that sums stay in registers;
+//! sums that go to memory are taken through locals, since the compiler must otherwise
+//! assume that two workspace vectors overlap and go lane by lane.
 //!
 //! Everything is evaluated from the plan, so the lanes need no per-lane callbacks into the
 //! model: every constraint is a quadratic C(q) = a(q)·b(q) − c with a, b linear in q, whose
@@ -521,7 +525,8 @@ impl LaneWorkspace {
         }
     }
 
-    /// x ← x − Yᵀ G⁻¹ rhs on the lanes in `mask` (the others are left exactly as they are);
+    /// x ← x − Yᵀ G⁻¹ rhs on the lanes in `mask` (the others get x − 0·y: unchanged up to
+    /// the sign of a zero where y is finite; a lane whose y is not has been stored already);
     /// x = q, q̇ or q̈. The solves run in place: `rhs` is used up (it holds the masked λ
     /// afterwards).
     #[inline(always)]
