@@ -68,29 +68,115 @@ fn rates_batch() -> RatesBatch {
 fn lanes_equal_the_one_frame_solver_for_every_metric() {
     let model = common::model();
     let q0 = common::noisy_measured(&model, 0.005, 5);
-    let frames = q0.len() / N;
+    lanes_equal_the_one_frame_solver(&model, &q0);
+}
+
+/// A branched model whose constraint rows do not form one band: a grounded revolute trunk
+/// with two branches on it (a spherical joint and a revolute one, with a revolute joint on
+/// the spherical branch), so rows of G couple groups that are not neighbours in the banded
+/// order and the envelope has places that are no entry of G.
+fn branched_model() -> natcoord::Model {
+    let body = |name: &str, ri: [f64; 3], rj: [f64; 3]| {
+        let com = [
+            0.5 * (ri[0] + rj[0]),
+            0.5 * (ri[1] + rj[1]),
+            0.5 * (ri[2] + rj[2]),
+        ];
+        format!(
+            r#"{{"name": "{name}", "ri": {ri:?}, "rj": {rj:?}, "u": [0, 1, 0], "v": [1, 0, 0],
+            "mass": 2.0, "com": {com:?}, "inertia": [[0.02, 0, 0], [0, 0.02, 0], [0, 0, 0.004]]}}"#
+        )
+    };
+    let marker = |name: &str, bodies: &str, p: [f64; 3]| {
+        format!(r#"{{"name": "{name}", "bodies": {bodies}, "position": {p:?}}}"#)
+    };
+    let bodies = [
+        body("trunk", [0.0, 0.0, 0.0], [0.0, 0.0, 0.5]),
+        body("left", [0.0, 0.0, 0.5], [0.0, 0.3, 0.8]),
+        body("right", [0.0, 0.0, 0.5], [0.0, -0.3, 0.8]),
+        body("hand", [0.0, -0.3, 0.8], [0.0, -0.3, 1.1]),
+    ];
+    let joints = [
+        r#"{"name": "base", "type": "revolute", "parent": "ground", "child": "trunk",
+            "point": [0, 0, 0], "axis": {"body": "trunk", "vector": "u"}}"#,
+        r#"{"name": "l", "type": "spherical", "parent": "trunk", "child": "left",
+            "point": [0, 0, 0.5]}"#,
+        r#"{"name": "r", "type": "revolute", "parent": "trunk", "child": "right",
+            "point": [0, 0, 0.5], "axis": {"body": "trunk", "vector": "v"}}"#,
+        r#"{"name": "w", "type": "revolute", "parent": "right", "child": "hand",
+            "point": [0, -0.3, 0.8], "axis": {"body": "right", "vector": "v"}}"#,
+    ];
+    let mut markers = Vec::new();
+    for (b, z) in [
+        ("trunk", 0.25),
+        ("left", 0.65),
+        ("right", 0.65),
+        ("hand", 0.95),
+    ] {
+        let y = match b {
+            "left" => 0.15,
+            "right" => -0.15,
+            "hand" => -0.3,
+            _ => 0.0,
+        };
+        let one = format!(r#"["{b}"]"#);
+        markers.push(marker(&format!("{b}_a"), &one, [0.1, y, z]));
+        markers.push(marker(&format!("{b}_b"), &one, [0.0, y + 0.1, z]));
+        markers.push(marker(&format!("{b}_c"), &one, [-0.1, y, z + 0.05]));
+    }
+    let json = format!(
+        r#"{{"name": "branched", "gravity": [0, 0, -9.81], "bodies": [{}], "joints": [{}],
+        "markers": [{}], "forces": []}}"#,
+        bodies.join(", "),
+        joints.join(", "),
+        markers.join(", ")
+    );
+    natcoord::Model::from_json_str(&json, "branched").expect("branched model")
+}
+
+#[test]
+fn lanes_equal_the_one_frame_solver_on_a_branched_model() {
+    let model = branched_model();
+    let q_ref = model.reference_q();
+    let n = q_ref.len();
+    // 37 frames (two full batches and a partial one): the reference pose with N(0, σ²)
+    // noise, σ = 3 mm on the points and 0.03 on the unit vectors
+    let mut rng = common::Normal::new(17);
+    let q0: Vec<f64> = (0..37 * n)
+        .map(|i| q_ref[i % n] + if i % 12 < 6 { 0.003 } else { 0.03 } * rng.sample())
+        .collect();
+    lanes_equal_the_one_frame_solver(&model, &q0);
+}
+
+/// Projects `q0` (frames × n) one frame at a time and [`LANES`] frames at a time, for every
+/// metric, and checks statuses, violations, positions and the rate projections agree to
+/// rounding.
+fn lanes_equal_the_one_frame_solver(model: &natcoord::Model, q0: &[f64]) {
+    let n = model.n_coords();
+    let frames = q0.len() / n;
     for kind in common::kinds() {
-        let metric = Metric::new(&model, &kind).expect("metric");
+        let metric = Metric::new(model, &kind).expect("metric");
         let s = ProjectionSettings {
             metric: kind.clone(),
             ..Default::default()
         };
         // one frame at a time
-        let mut q1 = q0.clone();
-        let mut ws = Workspace::new(&model);
+        let mut q1 = q0.to_vec();
+        let mut ws = Workspace::new(model);
         let r1: Vec<FrameReport> = q1
-            .chunks_mut(N)
-            .map(|f| project_position_frame(&model, &metric, &s, f, &mut ws))
+            .chunks_mut(n)
+            .map(|f| project_position_frame(model, &metric, &s, f, &mut ws))
             .collect();
-        // LANES at a time, the last batch partial (201 frames)
-        let mut q4 = q0.clone();
-        let mut lw = LaneWorkspace::new(&model);
+        // LANES at a time, the last batch partial
+        let mut q4 = q0.to_vec();
+        let mut lw = LaneWorkspace::new(model);
         let mut r4 = vec![r1[0]; frames];
-        for (qb, rb) in q4.chunks_mut(N * LANES).zip(r4.chunks_mut(LANES)) {
+        for (qb, rb) in q4.chunks_mut(n * LANES).zip(r4.chunks_mut(LANES)) {
             project_position_lanes(&metric, &s, qb, rb, &mut lw);
         }
         for (f, (a, b)) in r1.iter().zip(&r4).enumerate() {
             assert_eq!(a.status, b.status, "{kind:?} frame {f}");
+            assert_eq!(b.status, FrameStatus::Converged, "{kind:?} frame {f}");
             assert!(
                 b.max_violation_after < s.tolerance,
                 "{kind:?} frame {f}: {b:?}"
@@ -109,9 +195,9 @@ fn lanes_equal_the_one_frame_solver_for_every_metric() {
         let (mut v1, mut a1) = (qd0.clone(), qdd0.clone());
         let rr1: Vec<RatesReport> = (0..frames)
             .map(|f| {
-                let s = f * N..(f + 1) * N;
+                let s = f * n..(f + 1) * n;
                 project_rates_frame(
-                    &model,
+                    model,
                     &metric,
                     &q1[s.clone()],
                     &mut v1[s.clone()],
@@ -122,7 +208,7 @@ fn lanes_equal_the_one_frame_solver_for_every_metric() {
             .collect();
         let (mut v4, mut a4) = (qd0.clone(), qdd0.clone());
         let mut rr4 = vec![rr1[0]; frames];
-        let b = N * LANES;
+        let b = n * LANES;
         for (((qf, v), a), r) in q1
             .chunks(b)
             .zip(v4.chunks_mut(b))
