@@ -10,6 +10,11 @@
 #
 # Needs python3 with numpy and scipy. NumPy runs with BLAS on one thread, its fastest
 # setting on the 2-core machine (its default threads are slower there).
+#
+# Each block also prints the share of the machine's CPU time the hypervisor gave to other
+# guests while it ran (steal, from /proc/stat; "-" where the kernel does not count it): a
+# virtual machine's two cores are not always both there, and kinecon runs on both while
+# NumPy runs on one, so a block with steal says less about either.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 shared="${SHARED:-$root/../shared}"
@@ -35,7 +40,17 @@ subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
 print(f"{time.perf_counter() - t:.6f}")' "$@"
 }
 
+# the aggregate "cpu" line of /proc/stat: steal and total jiffies
+jiffies() {
+  awk '/^cpu /{t = 0; for (i = 2; i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat
+}
+steal_since() { # steal share (%) since the jiffies given as "steal total"
+  jiffies | awk -v s0="$1" -v t0="$2" '{d = $2 - t0; printf "%s", (d > 0 ? sprintf("%.1f", 100 * ($1 - s0) / d) : "-")}'
+}
+
 kinecon_block() {
+  local j0
+  j0="$(jiffies)"
   for _ in $(seq "$runs"); do
     rm -rf "$work/out"
     wall "$k" process --model "$model" --markers "$trial/markers_noisy.trc" \
@@ -43,15 +58,17 @@ kinecon_block() {
   done | python3 -c '
 import statistics, sys
 w = [float(l) for l in sys.stdin if l.strip()]
-print(f"kinecon {statistics.median(w):.4f} {min(w):.4f}")'
+print(f"kinecon {statistics.median(w):.4f} {min(w):.4f}", end=" ")'
+  echo "$(steal_since $j0)"
 }
 
 numpy_run() {
-  (cd "$shared/reference/numpy_method" &&
+  local j0
+  j0="$(jiffies)"
+  echo "numpy $( (cd "$shared/reference/numpy_method" &&
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 wall \
       python3 method.py --markers "$trial/markers_noisy.trc" \
-      --forces "$trial/external_forces.mot" --out "$work/numpy") |
-    sed 's/^/numpy /'
+      --forces "$trial/external_forces.mot" --out "$work/numpy")) $(steal_since $j0)"
 }
 
 {
@@ -65,9 +82,10 @@ import sys
 rows = [l.split() for l in sys.stdin if l.strip()]
 for r in rows:
     if r[0] == "kinecon":
-        print(f"kinecon  median {float(r[1]):.4f} s  fastest {float(r[2]):.4f} s")
+        print(f"kinecon  median {float(r[1]):.4f} s  fastest {float(r[2]):.4f} s"
+              f"  steal {r[3]} %")
     else:
-        print(f"numpy    {float(r[1]):.2f} s")
+        print(f"numpy    {float(r[1]):.2f} s  steal {r[2]} %")
 for i, r in enumerate(rows):
     if r[0] == "numpy":
         side = [float(rows[j][1]) for j in (i - 1, i + 1)]
