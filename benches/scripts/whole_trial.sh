@@ -3,7 +3,8 @@
 # the 6001-frame trial of `kinecon synth --duration 60`, in the same run: BLOCKS times
 # (RUNS kinecon runs, then one NumPy run), then RUNS kinecon runs again. Prints each block's
 # wall-time median and minimum, each NumPy run, and the ratio of each NumPy run to the
-# kinecon medians on either side of it (docs/PERFORMANCE.md, "Whole trial").
+# kinecon medians on either side of it and to their mean (docs/PERFORMANCE.md, "Whole
+# trial").
 #
 #   bash benches/scripts/whole_trial.sh            # 3 blocks of 10 runs
 #   RUNS=7 BLOCKS=2 bash benches/scripts/whole_trial.sh
@@ -12,7 +13,7 @@
 # setting on the 2-core machine (its default threads are slower there).
 #
 # Each block also prints the share of the machine's CPU time the hypervisor gave to other
-# guests while it ran (steal, from /proc/stat; "-" where the kernel does not count it): a
+# guests while it ran (steal, from /proc/stat; 0 where the kernel does not count it): a
 # virtual machine's two cores are not always both there, and kinecon runs on both while
 # NumPy runs on one, so a block with steal says less about either.
 set -euo pipefail
@@ -40,9 +41,10 @@ subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
 print(f"{time.perf_counter() - t:.6f}")' "$@"
 }
 
-# the aggregate "cpu" line of /proc/stat: steal and total jiffies
+# the aggregate "cpu" line of /proc/stat: steal and total jiffies (user, nice, system,
+# idle, iowait, irq, softirq, steal; guest time is already counted in user and nice)
 jiffies() {
-  awk '/^cpu /{t = 0; for (i = 2; i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat
+  awk '/^cpu /{t = 0; for (i = 2; i <= 9 && i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat
 }
 steal_since() { # steal share (%) since the jiffies given as "steal total"
   jiffies | awk -v s0="$1" -v t0="$2" '{d = $2 - t0; printf "%s", (d > 0 ? sprintf("%.1f", 100 * ($1 - s0) / d) : "-")}'
@@ -63,12 +65,14 @@ print(f"kinecon {statistics.median(w):.4f} {min(w):.4f}", end=" ")'
 }
 
 numpy_run() {
-  local j0
+  local j0 t
   j0="$(jiffies)"
-  echo "numpy $( (cd "$shared/reference/numpy_method" &&
+  # (assigned on its own, so that a failing NumPy run stops the script here)
+  t="$(cd "$shared/reference/numpy_method" &&
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 wall \
       python3 method.py --markers "$trial/markers_noisy.trc" \
-      --forces "$trial/external_forces.mot" --out "$work/numpy")) $(steal_since $j0)"
+      --forces "$trial/external_forces.mot" --out "$work/numpy")"
+  echo "numpy $t $(steal_since $j0)"
 }
 
 {
@@ -91,5 +95,6 @@ for i, r in enumerate(rows):
         side = [float(rows[j][1]) for j in (i - 1, i + 1)]
         n = float(r[1])
         print(f"numpy {n:.2f} s / kinecon medians beside it: "
-              f"{n / max(side):.0f}-{n / min(side):.0f}x")
+              f"{n / max(side):.0f}-{n / min(side):.0f}x, "
+              f"against their mean {n / (sum(side) / 2):.0f}x")
 '
