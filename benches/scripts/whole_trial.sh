@@ -46,22 +46,24 @@ print(f"{time.perf_counter() - t:.6f}")' "$@"
 jiffies() {
   awk '/^cpu /{t = 0; for (i = 2; i <= 9 && i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat
 }
-steal_since() { # steal share (%) since the jiffies given as "steal total"
-  jiffies | awk -v s0="$1" -v t0="$2" '{d = $2 - t0; printf "%s", (d > 0 ? sprintf("%.1f", 100 * ($1 - s0) / d) : "-")}'
+steal_since() { # steal share (%) since $1, an earlier output of `jiffies` ("-": no time passed)
+  jiffies | awk -v j0="$1" '{split(j0, a, " "); d = $2 - a[2]
+    printf "%s", (d > 0 ? sprintf("%.1f", 100 * ($1 - a[1]) / d) : "-")}'
 }
 
 kinecon_block() {
-  local j0
+  local j0 m
   j0="$(jiffies)"
-  for _ in $(seq "$runs"); do
+  # (assigned on its own, as in numpy_run, so that a failing run stops the script here)
+  m="$(for _ in $(seq "$runs"); do
     rm -rf "$work/out"
     wall "$k" process --model "$model" --markers "$trial/markers_noisy.trc" \
       --forces "$trial/external_forces.mot" --out "$work/out" -q
   done | python3 -c '
 import statistics, sys
 w = [float(l) for l in sys.stdin if l.strip()]
-print(f"kinecon {statistics.median(w):.4f} {min(w):.4f}", end=" ")'
-  echo "$(steal_since $j0)"
+print(f"{statistics.median(w):.4f} {min(w):.4f}")')"
+  echo "kinecon $m $(steal_since "$j0")"
 }
 
 numpy_run() {
@@ -72,7 +74,7 @@ numpy_run() {
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 wall \
       python3 method.py --markers "$trial/markers_noisy.trc" \
       --forces "$trial/external_forces.mot" --out "$work/numpy")"
-  echo "numpy $t $(steal_since $j0)"
+  echo "numpy $t $(steal_since "$j0")"
 }
 
 {
