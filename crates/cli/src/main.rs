@@ -36,7 +36,28 @@ enum Command {
     Simulate(commands::simulate::Args),
 }
 
+/// glibc's allocator keeps what the program frees instead of handing it back to the kernel
+/// between stages (trim threshold 1 GiB, allocations up to 32 MiB from the heap, 64 MiB
+/// of headroom a growth of the main heap): a trial's arrays are allocated, freed and
+/// allocated again stage after stage, and memory the kernel takes back costs a page fault a
+/// page when it is touched again (`kinecon process` on a 6001-frame trial: about 14,000
+/// faults; docs/PERFORMANCE.md, "Session 10"). The memory is the process's until it exits.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn tune_allocator() {
+    #[allow(unsafe_code)]
+    // SAFETY: `mallopt` only sets glibc malloc parameters; it is called once, first thing in
+    // `main`, before any other thread exists. A setting glibc refuses (return value 0)
+    // leaves its default in place, which is harmless.
+    unsafe {
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+        libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+    }
+}
+
 fn main() -> std::process::ExitCode {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    tune_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(a) => commands::demo::run(a),

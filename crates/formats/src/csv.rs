@@ -65,7 +65,7 @@ pub fn parse(text: &str, source: &str) -> Result<Table, FormatError> {
             let v = if f.is_empty() {
                 f64::NAN
             } else {
-                f.parse::<f64>().map_err(|_| {
+                crate::number::parse_f64(f).map_err(|_| {
                     FormatError::text_col(
                         source,
                         line,

@@ -1,5 +1,7 @@
-//! Number formatting for the text writers: the shortest decimal that reads back to the same
-//! f64 (the Żmij algorithm, crate `zmij`), without an allocation per value.
+//! Numbers in text: formatting for the writers — the shortest decimal that reads back to the
+//! same f64 (the Żmij algorithm, crate `zmij`), without an allocation per value — and
+//! [`parse_f64`] for the readers, `str::parse::<f64>` with a fast path for the plain decimals
+//! of motion-capture tables.
 
 /// Appends `v` to `s`: the shortest representation that parses back to the same value
 /// (`-0` as `0`, integral values below 10¹⁵ without a fractional part, otherwise the
@@ -44,6 +46,55 @@ pub fn format_number(v: f64) -> String {
     s
 }
 
+/// 10⁰ … 10²², every one exact in an f64.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// `s.parse::<f64>()`, the same value bit for bit and the same errors, faster for what the
+/// readers mostly meet: an optional sign, digits, an optional point and digits
+/// (`-350.61702`). Such a decimal m · 10⁻ᶠ with an integer m ≤ 2⁵³ and f ≤ 22 is m / 10ᶠ,
+/// both operands exact in an f64 and the quotient rounded once (IEEE division), hence the
+/// correctly rounded value (Clinger's fast path, which `str::parse` also takes, after its
+/// more general scan). Everything else (exponents, more digits, `inf`, `NaN`, bad text)
+/// goes to `str::parse`.
+#[inline]
+pub fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
+    let b = s.as_bytes();
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        Some(b'+') => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let mut mant: u64 = 0;
+    let mut n_digits = 0usize;
+    let mut frac: Option<usize> = None;
+    for &c in digits {
+        match c {
+            b'0'..=b'9' => {
+                // at most 19 digits: m < 10¹⁹ < 2⁶⁴, no overflow
+                if n_digits == 19 {
+                    return s.parse();
+                }
+                mant = 10 * mant + u64::from(c - b'0');
+                n_digits += 1;
+                if let Some(f) = frac.as_mut() {
+                    *f += 1;
+                }
+            }
+            b'.' if frac.is_none() => frac = Some(0),
+            _ => return s.parse(),
+        }
+    }
+    let f = frac.unwrap_or(0);
+    if n_digits == 0 || mant > 1 << 53 || f >= POW10.len() {
+        return s.parse();
+    }
+    let v = mant as f64 / POW10[f];
+    Ok(if neg { -v } else { v })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,6 +129,103 @@ mod tests {
             -1e15,
         ] {
             assert_eq!(format_number(v).parse::<f64>().unwrap(), v);
+        }
+    }
+
+    /// `parse_f64` against `str::parse` (the reference): the same bits, the same success.
+    fn same_as_std(t: &str) {
+        match (parse_f64(t), t.parse::<f64>()) {
+            (Ok(a), Ok(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{t:?}: {a} vs {b}"),
+            (Err(_), Err(_)) => {}
+            (a, b) => panic!("{t:?}: {a:?} vs {b:?}"),
+        }
+    }
+
+    #[test]
+    fn parse_is_std_parse_on_edge_cases() {
+        for t in [
+            "",
+            "-",
+            "+",
+            ".",
+            "-.",
+            "0",
+            "-0",
+            "+0",
+            "0.",
+            ".0",
+            "-0.0",
+            "00012.50",
+            "1.2.3",
+            "1e5",
+            "1E-5",
+            "-3.5e+2",
+            "inf",
+            "-inf",
+            "NaN",
+            "nan",
+            "infinity",
+            " 1",
+            "1 ",
+            "1,5",
+            "--1",
+            "+-1",
+            "0x10",
+            "9007199254740992",
+            "9007199254740993",
+            "9007199254740993.0",
+            "900719925474099.3",
+            "1234567890123456789",
+            "12345678901234567890",
+            "0.0000000000000000000001",
+            "0.00000000000000000000001",
+            "1.7976931348623157",
+            "4.9e-324",
+            "-350.61702",
+            "398.226576",
+            "0.010000",
+            "123456789012345678.9",
+            "1.00000000000000000000000001",
+            "١",
+        ] {
+            same_as_std(t);
+        }
+    }
+
+    #[test]
+    fn parse_is_std_parse_on_random_decimals() {
+        // decimals as the writers of mocap tables make them (fixed decimals, shortest
+        // round-trip, %g) and random digit strings with a point anywhere
+        let mut x = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        for _ in 0..200_000 {
+            let r = next();
+            let v = f64::from_bits(next());
+            let w = (r % 2_000_001) as f64 / 1000.0 - 1000.0;
+            for t in [
+                format!("{w:.6}"),
+                format!("{:.3}", w * 7.77),
+                format_number(w / 3.0),
+                format_number(v),
+                format!("{v}"),
+                format!("{v:e}"),
+            ] {
+                same_as_std(&t);
+            }
+            let n = 1 + (r >> 20) as usize % 24;
+            let mut t: String = (0..n)
+                .map(|k| char::from(b'0' + ((r >> (k % 40)) % 10) as u8))
+                .collect();
+            t.insert((r >> 50) as usize % (n + 1), '.');
+            if r & 1 == 1 {
+                t.insert(0, '-');
+            }
+            same_as_std(&t);
         }
     }
 

@@ -164,8 +164,7 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
             }
         }
         let fr = fields[0];
-        let Some(frame) = fr
-            .parse::<f64>()
+        let Some(frame) = crate::number::parse_f64(fr)
             .ok()
             .filter(|v| v.is_finite() && *v >= 0.0 && v.fract() == 0.0 && *v < 1e12)
             .map(|v| v as usize)
@@ -190,7 +189,7 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
                 if f.is_empty() {
                     continue;
                 }
-                let Ok(v) = f.parse::<f64>() else {
+                let Ok(v) = crate::number::parse_f64(f) else {
                     return RowResult::Late(
                         frame,
                         FormatError::text_col(
