@@ -37,11 +37,12 @@ enum Command {
 }
 
 /// glibc's allocator keeps what the program frees instead of handing it back to the kernel
-/// between stages (trim threshold 1 GiB, allocations up to 32 MiB from the heap, 64 MiB
-/// of headroom a growth of the main heap): a trial's arrays are allocated, freed and
+/// between stages (trim threshold 1 GiB, allocations up to 32 MiB from the heap, 64 MiB of
+/// headroom per growth of the main heap): a trial's arrays are allocated, freed and
 /// allocated again stage after stage, and memory the kernel takes back costs a page fault a
-/// page when it is touched again (`kinecon process` on a 6001-frame trial: about 14,000
+/// page when it is touched again (`kinecon process` on a 6001-frame trial: 14.0 k → 12.4 k
 /// faults; docs/PERFORMANCE.md, "Session 10"). The memory is the process's until it exits.
+/// These settings take precedence over any `GLIBC_TUNABLES` of the same parameters.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn tune_allocator() {
     #[allow(unsafe_code)]

@@ -99,14 +99,21 @@ pub fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_value_reads_back_exactly() {
-        let mut x = 0x9E37_79B9_7F4A_7C15u64;
-        for _ in 0..20_000 {
+    /// A xorshift64 sequence from `seed` (test data, not statistics).
+    fn xorshift(mut x: u64) -> impl FnMut() -> u64 {
+        move || {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
-            let v = f64::from_bits(x);
+            x
+        }
+    }
+
+    #[test]
+    fn every_value_reads_back_exactly() {
+        let mut next = xorshift(0x9E37_79B9_7F4A_7C15);
+        for _ in 0..20_000 {
+            let v = f64::from_bits(next());
             if !v.is_finite() {
                 continue;
             }
@@ -196,13 +203,7 @@ mod tests {
     fn parse_is_std_parse_on_random_decimals() {
         // decimals as the writers of mocap tables make them (fixed decimals, shortest
         // round-trip, %g) and random digit strings with a point anywhere
-        let mut x = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            x
-        };
+        let mut next = xorshift(0x2545_F491_4F6C_DD1D);
         for _ in 0..200_000 {
             let r = next();
             let v = f64::from_bits(next());
