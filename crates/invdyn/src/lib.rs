@@ -1181,6 +1181,11 @@ pub fn for_each_load(model: &Model, fd: FrameView<'_>, mut f: impl FnMut(f64)) {
     }
 }
 
+// the test helpers of natcoord's integration tests (one seeded generator for all crates)
+#[cfg(test)]
+#[path = "../../natcoord/tests/common/mod.rs"]
+mod test_common;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1261,13 +1266,7 @@ mod tests {
         // velocity, frames 16–20 (the whole last batch) a NaN position
         let frames = 21;
         let q0 = model.reference_q();
-        let mut x = 0x9E37_79B9_7F4A_7C15u64;
-        let mut e = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut e = crate::test_common::uniform(0x9E37_79B9_7F4A_7C15);
         let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..frames {
             q.extend(q0.iter().map(|v| v + 1e-3 * e()));
