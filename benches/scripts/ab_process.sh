@@ -24,7 +24,8 @@ trap 'rm -rf "$work"' EXIT
 model="$root/examples/four_dof/model.json"
 "$1" synth --duration 60 --out "$work/trial" > /dev/null
 
-jiffies() { awk '/^cpu /{t = 0; for (i = 2; i <= 9 && i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat; }
+# jiffies, steal_since
+source "$root/benches/scripts/steal.sh"
 j0="$(jiffies)"
 bins=("$@")
 n="${#bins[@]}"
@@ -63,5 +64,4 @@ for i in sorted(d):
     print(f"{i + 1}. {name[i]}: wall median {statistics.median(w):.1f} ms, mean {statistics.mean(w):.1f} ms; "
           f"user {1e3 * statistics.mean(x[1] for x in v):.1f} ms, "
           f"system {1e3 * statistics.mean(x[2] for x in v):.1f} ms (n = {len(v)})")' "$work/runs.tsv"
-jiffies | awk -v j0="$j0" '{split(j0, a, " "); d = $2 - a[2]
-  printf "steal over the comparison: %s %%\n", (d > 0 ? sprintf("%.1f", 100 * ($1 - a[1]) / d) : "-")}'
+echo "steal over the comparison: $(steal_since "$j0") %"

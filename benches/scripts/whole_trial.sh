@@ -41,15 +41,8 @@ subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL)
 print(f"{time.perf_counter() - t:.6f}")' "$@"
 }
 
-# the aggregate "cpu" line of /proc/stat: steal and total jiffies (user, nice, system,
-# idle, iowait, irq, softirq, steal; guest time is already counted in user and nice)
-jiffies() {
-  awk '/^cpu /{t = 0; for (i = 2; i <= 9 && i <= NF; i++) t += $i; print (NF >= 9 ? $9 : 0), t}' /proc/stat
-}
-steal_since() { # steal share (%) since $1, an earlier output of `jiffies` ("-": no time passed)
-  jiffies | awk -v j0="$1" '{split(j0, a, " "); d = $2 - a[2]
-    printf "%s", (d > 0 ? sprintf("%.1f", 100 * ($1 - a[1]) / d) : "-")}'
-}
+# jiffies, steal_since
+source "$root/benches/scripts/steal.sh"
 
 kinecon_block() {
   local j0 m

@@ -46,10 +46,11 @@ pub fn format_number(v: f64) -> String {
     s
 }
 
-/// 10⁰ … 10²², every one exact in an f64.
-const POW10: [f64; 23] = [
+/// 10⁰ … 10¹⁹ (every power up to 10²² is exact in an f64; [`parse_f64`] reads at most 19
+/// digits, so at most 19 of them after the point).
+const POW10: [f64; 20] = [
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    1e17, 1e18, 1e19,
 ];
 
 /// `s.parse::<f64>()`, the same value bit for bit and the same errors, faster for what the
@@ -87,8 +88,9 @@ pub fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
             _ => return s.parse(),
         }
     }
+    // (f ≤ n_digits ≤ 19: within POW10)
     let f = frac.unwrap_or(0);
-    if n_digits == 0 || mant > 1 << 53 || f >= POW10.len() {
+    if n_digits == 0 || mant > 1 << 53 {
         return s.parse();
     }
     let v = mant as f64 / POW10[f];
