@@ -358,46 +358,36 @@ fn smooth_blocks(
     smoother: &Smoother,
     names: &[String],
 ) -> Result<Vec<(Kinematics, Vec<ChannelSmoothing>)>, PipelineError> {
-    // channel k of block b is entry b·n + k; rows are w = n (at least 1, to chunk by) wide
-    let w = n.max(1);
-    let channels: Vec<Vec<f64>> = blocks.iter().flat_map(|q| columns(q, n)).collect();
     let mut outs = Vec::with_capacity(blocks.len());
     match smoother {
         Smoother::Spline(s) => {
             // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
-            // SIMD lanes, the groups in parallel
-            let res = filter::smooth_splines(&slices(&channels), dt, s);
-            let mut done = Vec::with_capacity(res.len());
-            for (e, r) in res.into_iter().enumerate() {
-                let (b, k) = (e / n, e % n);
-                let Some(r) = r else {
-                    return Err(PipelineError::TooShort {
-                        frames: blocks[b].len() / n,
-                        needed: 5,
-                        why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
-                    });
-                };
-                done.push(r);
-            }
-            for (b, rs) in done.chunks(w).enumerate() {
-                let frames = blocks[b].len() / w;
-                let of = |f: fn(&filter::Smoothed) -> &[f64]| -> Vec<f64> {
-                    interleave(&rs.iter().map(f).collect::<Vec<_>>(), frames)
-                };
-                let kin = Kinematics {
-                    q: of(|r| &r.value),
-                    qd: of(|r| &r.rate),
-                    qdd: of(|r| &r.accel),
-                };
-                let info = rs
+            // SIMD lanes, the groups in parallel, the results written into the tables
+            for (b, (table, fits)) in filter::smooth_table_columns(blocks, n, dt, s)
+                .into_iter()
+                .enumerate()
+            {
+                let info = fits
                     .iter()
                     .enumerate()
-                    .map(|(k, r)| ChannelSmoothing {
-                        coordinate: names[k].clone(),
-                        value: r.log_lambda,
-                        noise_sd: Some(r.noise_sd),
+                    .map(|(k, f)| match f {
+                        Some(f) => Ok(ChannelSmoothing {
+                            coordinate: names[k].clone(),
+                            value: f.log_lambda,
+                            noise_sd: Some(f.noise_sd),
+                        }),
+                        None => Err(PipelineError::TooShort {
+                            frames: blocks[b].len() / n,
+                            needed: 5,
+                            why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
+                        }),
                     })
-                    .collect();
+                    .collect::<Result<Vec<_>, _>>()?;
+                let kin = Kinematics {
+                    q: table.value,
+                    qd: table.rate,
+                    qdd: table.accel,
+                };
                 outs.push((kin, info));
             }
         }
@@ -405,6 +395,10 @@ fn smooth_blocks(
             filter: fs,
             derivative,
         } => {
+            // channel k of block b is entry b·n + k; rows are w = n (at least 1, to chunk by)
+            // wide
+            let w = n.max(1);
+            let channels: Vec<Vec<f64>> = blocks.iter().flat_map(|q| columns(q, n)).collect();
             // each block filtered on its own (a channel error names the block's channel)
             let mut filtered = Vec::with_capacity(channels.len());
             for block in channels.chunks(w) {

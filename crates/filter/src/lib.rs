@@ -93,6 +93,8 @@
 //! lane each, and the data-independent half of a pass — the covariance recursion, gains
 //! `g_k = P_k e₀ / S_k`, `S_k = e₀ᵀ P_k e₀ + 1` and Σ ln S_k, which depend on λ and the number
 //! of samples only — is computed once per λ and shared (see [`smooth_lanes`]).
+//! [`smooth_table_columns`] smooths the columns of frame-major tables the same way and
+//! writes the results straight into tables of the same shape.
 //!
 //! # Example
 //!
@@ -125,4 +127,4 @@ pub use gaps::{filter_channel_with_gaps, GapFiltered, GapPolicy, GapReport, Spli
 pub use residual::{residual_analysis, ResidualAnalysis, ResidualOptions};
 pub use settings::{filter_channels_parallel, ChannelOutput, Cutoff, FilterSettings};
 pub use smooth::{smooth_spline, Smoothed, SplineSettings};
-pub use smooth_lanes::smooth_splines;
+pub use smooth_lanes::{smooth_splines, smooth_table_columns, ChannelFit, SmoothedTable};

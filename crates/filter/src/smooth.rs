@@ -757,6 +757,18 @@ pub(crate) fn smoothed_from_lane<const D: usize, const L: usize>(
     )
 }
 
+/// Value, rate and acceleration in signal units of a smoothed scaled state whose first three
+/// entries are `x`: y₀ + scale·x₀, scale·x₁/dt, scale·x₂/dt² (the normalisation of
+/// [`normalise`] undone).
+#[inline(always)]
+pub(crate) fn unscaled(x: [f64; 3], y0: f64, scale: f64, dt: f64) -> [f64; 3] {
+    [
+        y0 + scale * x[0],
+        scale * x[1] / dt,
+        scale * x[2] / (dt * dt),
+    ]
+}
+
 /// Value, rate and acceleration of n smoothed scaled states, state i of step k being `x(k, i)`.
 fn smoothed_by(
     n: usize,
@@ -767,10 +779,21 @@ fn smoothed_by(
     dt: f64,
     log_lambda: f64,
 ) -> Smoothed {
+    let (mut value, mut rate, mut accel) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for k in 0..n {
+        let [v, r, a] = unscaled([x(k, 0), x(k, 1), x(k, 2)], y0, scale, dt);
+        value.push(v);
+        rate.push(r);
+        accel.push(a);
+    }
     Smoothed {
-        value: (0..n).map(|k| y0 + scale * x(k, 0)).collect(),
-        rate: (0..n).map(|k| scale * x(k, 1) / dt).collect(),
-        accel: (0..n).map(|k| scale * x(k, 2) / (dt * dt)).collect(),
+        value,
+        rate,
+        accel,
         log_lambda,
         noise_sd: scale * sigma2.sqrt(),
     }

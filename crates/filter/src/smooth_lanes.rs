@@ -20,10 +20,11 @@
 use crate::smooth::{
     beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
     mat_mul, model, normalise, predict, prior, propagate, smoothed_from, smoothed_from_lane,
-    steady_reached, transpose, trivial, update_covariance, Brent, Smoothed, SplineSettings,
-    Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    steady_reached, transpose, trivial, unscaled, update_covariance, Brent, Smoothed,
+    SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
+use std::sync::{Mutex, OnceLock};
 
 /// Signals per lane group.
 pub const LANES: usize = 8;
@@ -781,20 +782,23 @@ avx2_dispatch! {
     fn apply_plans / apply_plans_avx2 => apply_plans_generic(
         y: &[[f64; LANES]],
         h: f64,
-        plans: [&SmootherPlan<D>; LANES]
-    ) -> (Vec<[[f64; LANES]; D]>, [Option<f64>; LANES])
+        plans: [&SmootherPlan<D>; LANES],
+        xs: &mut Vec<[[f64; LANES]; D]>
+    ) -> [Option<f64>; LANES]
 }
 
 /// [`SmootherPlan::apply`] of [`LANES`] complete signals of one length at once, each lane
-/// with its own plan: the same smoothed scaled states (`xs[k][i][l]`) and σ̂² (`None` where
-/// `apply` gives `None`), bit for bit — the same operations in the same order, lane by lane.
-/// The steps before every lane's steady state go lane by lane; after it, in vectors.
+/// with its own plan: the same smoothed scaled states (into `xs`, its former content
+/// dropped: `xs[k][i][l]`) and σ̂² (`None` where `apply` gives `None`), bit for bit — the
+/// same operations in the same order, lane by lane. The steps before every lane's steady
+/// state go lane by lane; after it, in vectors.
 #[inline(always)]
 fn apply_plans_generic<const D: usize>(
     y: &[[f64; LANES]],
     h: f64,
     plans: [&SmootherPlan<D>; LANES],
-) -> (Vec<[[f64; LANES]; D]>, [Option<f64>; LANES]) {
+    xs: &mut Vec<[[f64; LANES]; D]>,
+) -> [Option<f64>; LANES] {
     let n = y.len();
     let (f, _) = model::<D>(h, 1.0);
     let onset: [usize; LANES] = std::array::from_fn(|l| plans[l].gains.onset);
@@ -814,7 +818,8 @@ fn apply_plans_generic<const D: usize>(
     for i in 0..D {
         x[i] = [x0[i]; LANES];
     }
-    let mut xs = vec![[[0.0; LANES]; D]; n];
+    xs.clear();
+    xs.reserve(n);
     let (mut sum_e2, mut steady_e2) = ([0.0f64; LANES], [0.0f64; LANES]);
     for (k, yk) in y.iter().enumerate() {
         if k > 0 && k >= steady_from {
@@ -841,7 +846,7 @@ fn apply_plans_generic<const D: usize>(
                 }
             }
         }
-        xs[k] = x;
+        xs.push(x);
     }
     let sigma2: [Option<f64>; LANES] = std::array::from_fn(|l| {
         let t = &plans[l].gains;
@@ -882,7 +887,7 @@ fn apply_plans_generic<const D: usize>(
         }
         xs[k] = acc;
     }
-    (xs, sigma2)
+    sigma2
 }
 
 avx2_dispatch! {
@@ -1168,21 +1173,22 @@ where
 }
 
 fn smooth_splines_d<const D: usize>(
-    signals: &[&[f64]],
+    signals: &(impl Signals + ?Sized),
     dt: f64,
     settings: &SplineSettings,
-    out: &mut [Option<Smoothed>],
+    sink: &impl Sink,
 ) {
     // the signals that need the search, normalised, in order of length
     let mut pending: Vec<Pending> = Vec::new();
-    for (i, s) in signals.iter().enumerate() {
+    let mut buf = Vec::new();
+    for i in 0..signals.count() {
+        let s = signals.get(i, &mut buf);
         match trivial(s, dt) {
-            Trivial::Done(r) => out[i] = r,
-            Trivial::Smooth => {
-                if let Some((y, y0, scale)) = normalise(s) {
-                    pending.push((i, y, y0, scale));
-                }
-            }
+            Trivial::Done(r) => sink.put(i, r),
+            Trivial::Smooth => match normalise(s) {
+                Some((y, y0, scale)) => pending.push((i, y, y0, scale)),
+                None => sink.put(i, None),
+            },
         }
     }
     // complete signals (no missing sample) apart: their passes read shared gain tables
@@ -1266,9 +1272,11 @@ fn smooth_splines_d<const D: usize>(
         .filter(|&k| complete[k])
         .collect();
     let ll_of: std::collections::HashMap<usize, f64> = finals.iter().copied().collect();
-    let mut done: Vec<(usize, Option<Smoothed>)> = groups_by(&planned, |k| pending[k].1.len())
+    // buffers of the lanes' smoothed states, reused from group to group (of any length)
+    let states: Mutex<Vec<Vec<[[f64; LANES]; D]>>> = Mutex::new(Vec::new());
+    groups_by(&planned, |k| pending[k].1.len())
         .par_iter()
-        .flat_map_iter(|g| {
+        .for_each(|g| {
             let n = pending[g[0]].1.len();
             // one plan per distinct λ of the group, in the group's (λ-sorted) order
             let mut plans: Vec<(u64, Option<SmootherPlan<D>>)> = Vec::new();
@@ -1283,20 +1291,17 @@ fn smooth_splines_d<const D: usize>(
             let all_planned = plans.iter().all(|p| p.1.is_some());
             // lanes for groups that fill at least half of them
             if !all_planned || 2 * g.len() < LANES {
-                return g
-                    .iter()
-                    .zip(&which)
-                    .map(|(&k, &w)| {
-                        let (i, y, y0, scale) = &pending[k];
-                        let ll = used_ll(ll_of[&k]);
-                        let r = plans[w]
-                            .1
-                            .as_ref()
-                            .and_then(|p| p.apply(y, dt))
-                            .map(|(xs, s2)| smoothed_from(&xs, s2, *y0, *scale, dt, ll));
-                        (*i, r)
-                    })
-                    .collect::<Vec<_>>();
+                for (&k, &w) in g.iter().zip(&which) {
+                    let (i, y, y0, scale) = &pending[k];
+                    let ll = used_ll(ll_of[&k]);
+                    let r = plans[w]
+                        .1
+                        .as_ref()
+                        .and_then(|p| p.apply(y, dt))
+                        .map(|(xs, s2)| smoothed_from(&xs, s2, *y0, *scale, dt, ll));
+                    sink.put(*i, r);
+                }
+                return;
             }
             let ys: Vec<&[f64]> = g.iter().map(|&k| pending[k].1.as_slice()).collect();
             let (mut y, _, _) = lanes_of::<D>(&ys);
@@ -1310,31 +1315,197 @@ fn smooth_splines_d<const D: usize>(
                 let w = which[l.min(g.len() - 1)];
                 plans[w].1.as_ref().expect("every plan of the group exists")
             });
-            let (xs, sigma2) = apply_plans::<D>(&y, dt, lane_plans);
-            g.iter()
-                .enumerate()
-                .map(|(l, &k)| {
-                    let (i, _, y0, scale) = &pending[k];
-                    let ll = used_ll(ll_of[&k]);
-                    let r = sigma2[l].map(|s2| smoothed_from_lane(&xs, l, s2, *y0, *scale, dt, ll));
-                    (*i, r)
-                })
-                .collect::<Vec<_>>()
-        })
-        .collect();
+            // the states' buffer of an earlier group if one is free (n × D × LANES values)
+            let mut xs = states
+                .lock()
+                .ok()
+                .and_then(|mut p| p.pop())
+                .unwrap_or_default();
+            let sigma2 = apply_plans::<D>(&y, dt, lane_plans, &mut xs);
+            for (l, &k) in g.iter().enumerate() {
+                let (i, _, y0, scale) = &pending[k];
+                let log_lambda = used_ll(ll_of[&k]);
+                match sigma2[l] {
+                    Some(sigma2) => {
+                        let u = Unscale {
+                            sigma2,
+                            y0: *y0,
+                            scale: *scale,
+                            dt,
+                            log_lambda,
+                        };
+                        sink.put_lane(*i, &xs, l, &u)
+                    }
+                    None => sink.put(*i, None),
+                }
+            }
+            if let Ok(mut p) = states.lock() {
+                p.push(xs);
+            }
+        });
     // signals with a missing sample: the one-signal pass
-    done.extend(
-        finals
-            .par_iter()
-            .filter(|f| !complete[f.0])
-            .map(|&(k, ll0)| {
-                let (i, y, y0, scale) = &pending[k];
-                (*i, finish::<D>(y, *y0, *scale, dt, ll0, settings))
-            })
-            .collect::<Vec<_>>(),
-    );
-    for (i, r) in done {
-        out[i] = r;
+    finals
+        .par_iter()
+        .filter(|f| !complete[f.0])
+        .for_each(|&(k, ll0)| {
+            let (i, y, y0, scale) = &pending[k];
+            sink.put(*i, finish::<D>(y, *y0, *scale, dt, ll0, settings));
+        });
+}
+
+/// The signals [`smooth_splines_d`] smooths: `count` of them, signal i as `get(i, buf)`.
+trait Signals: Sync {
+    fn count(&self) -> usize;
+    /// Signal i, borrowed, or copied into `buf` (its former content dropped).
+    fn get<'a>(&'a self, i: usize, buf: &'a mut Vec<f64>) -> &'a [f64];
+}
+
+impl Signals for [&[f64]] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+
+    fn get<'a>(&'a self, i: usize, _: &'a mut Vec<f64>) -> &'a [f64] {
+        self[i]
+    }
+}
+
+/// The columns of frame-major tables (`width` columns each) as signals: column c of table
+/// b is signal b·width + c.
+struct TableColumns<'a> {
+    tables: &'a [&'a [f64]],
+    width: usize,
+}
+
+impl Signals for TableColumns<'_> {
+    fn count(&self) -> usize {
+        self.tables.len() * self.width
+    }
+
+    fn get<'a>(&'a self, i: usize, buf: &'a mut Vec<f64>) -> &'a [f64] {
+        let (t, c) = (self.tables[i / self.width], i % self.width);
+        buf.clear();
+        buf.extend(t.iter().skip(c).step_by(self.width));
+        buf
+    }
+}
+
+/// How lane results go back to signal units ([`crate::smooth::unscaled`]).
+struct Unscale {
+    sigma2: f64,
+    y0: f64,
+    scale: f64,
+    dt: f64,
+    log_lambda: f64,
+}
+
+/// Where [`smooth_splines_d`] puts each signal's result (from any thread, once a signal).
+trait Sink: Sync {
+    /// Signal i's result (`None` where [`smooth_spline`](crate::smooth_spline) gives `None`).
+    fn put(&self, i: usize, r: Option<Smoothed>);
+    /// Signal i's result as lane `l` of the smoothed scaled states `xs` (`xs[k][j][l]`).
+    fn put_lane<const D: usize>(&self, i: usize, xs: &[[[f64; LANES]; D]], l: usize, u: &Unscale);
+}
+
+/// [`Sink`] of [`smooth_splines`]: one [`Smoothed`] a signal.
+struct Results(Vec<OnceLock<Option<Smoothed>>>);
+
+impl Sink for Results {
+    fn put(&self, i: usize, r: Option<Smoothed>) {
+        let _ = self.0[i].set(r);
+    }
+
+    fn put_lane<const D: usize>(&self, i: usize, xs: &[[[f64; LANES]; D]], l: usize, u: &Unscale) {
+        let r = smoothed_from_lane(xs, l, u.sigma2, u.y0, u.scale, u.dt, u.log_lambda);
+        let _ = self.0[i].set(Some(r));
+    }
+}
+
+/// One frame-major table of smoothed columns ([`smooth_table_columns`]): sample k of column
+/// c at `k · width + c` in each array (NaN in a column whose smoothing gave `None`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmoothedTable {
+    /// Smoothed values.
+    pub value: Vec<f64>,
+    /// First derivatives (per second).
+    pub rate: Vec<f64>,
+    /// Second derivatives (per second squared).
+    pub accel: Vec<f64>,
+}
+
+/// The likelihood fit of one smoothed column ([`Smoothed::log_lambda`],
+/// [`Smoothed::noise_sd`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ChannelFit {
+    /// log₁₀(q/r) used.
+    pub log_lambda: f64,
+    /// Estimated noise standard deviation √r (signal units).
+    pub noise_sd: f64,
+}
+
+/// [`Sink`] of [`smooth_table_columns`]: each result written into its column of its table
+/// (one table at a time under its lock), its fit kept.
+struct Tables {
+    width: usize,
+    tables: Vec<Mutex<SmoothedTable>>,
+    fits: Vec<OnceLock<Option<ChannelFit>>>,
+}
+
+impl Tables {
+    /// Writes column i from `sample(k)` = (value, rate, accel) of sample k.
+    fn write(&self, i: usize, n: usize, sample: impl Fn(usize) -> [f64; 3], fit: ChannelFit) {
+        let (w, c) = (self.width, i % self.width);
+        let mut guard = self.tables[i / w]
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let t = &mut *guard;
+        debug_assert_eq!(
+            n * w,
+            t.value.len(),
+            "a column's length is the table's rows"
+        );
+        for k in 0..n {
+            let [v, r, a] = sample(k);
+            t.value[k * w + c] = v;
+            t.rate[k * w + c] = r;
+            t.accel[k * w + c] = a;
+        }
+        drop(guard);
+        let _ = self.fits[i].set(Some(fit));
+    }
+}
+
+impl Sink for Tables {
+    fn put(&self, i: usize, r: Option<Smoothed>) {
+        match r {
+            Some(s) => {
+                let fit = ChannelFit {
+                    log_lambda: s.log_lambda,
+                    noise_sd: s.noise_sd,
+                };
+                self.write(
+                    i,
+                    s.value.len(),
+                    |k| [s.value[k], s.rate[k], s.accel[k]],
+                    fit,
+                )
+            }
+            None => {
+                let _ = self.fits[i].set(None);
+            }
+        }
+    }
+
+    fn put_lane<const D: usize>(&self, i: usize, xs: &[[[f64; LANES]; D]], l: usize, u: &Unscale) {
+        let fit = ChannelFit {
+            log_lambda: u.log_lambda,
+            noise_sd: u.scale * u.sigma2.sqrt(),
+        };
+        let sample = |k: usize| {
+            let x = &xs[k];
+            unscaled([x[0][l], x[1][l], x[2][l]], u.y0, u.scale, u.dt)
+        };
+        self.write(i, xs.len(), sample, fit)
     }
 }
 
@@ -1347,15 +1518,85 @@ pub fn smooth_splines(
     dt: f64,
     settings: &SplineSettings,
 ) -> Vec<Option<Smoothed>> {
-    let mut out = vec![None; signals.len()];
-    match settings.order {
-        4 => smooth_splines_d::<4>(signals, dt, settings, &mut out),
-        5 => smooth_splines_d::<5>(signals, dt, settings, &mut out),
-        6 => smooth_splines_d::<6>(signals, dt, settings, &mut out),
-        7 => smooth_splines_d::<7>(signals, dt, settings, &mut out),
-        _ => smooth_splines_d::<3>(signals, dt, settings, &mut out),
+    let out = Results((0..signals.len()).map(|_| OnceLock::new()).collect());
+    smooth_by_order(signals, dt, settings, &out);
+    out.0
+        .into_iter()
+        .map(|r| r.into_inner().flatten())
+        .collect()
+}
+
+/// [`smooth_splines`] of the columns of frame-major tables (`width` columns each; table b
+/// has `tables[b].len() / width` rows), the results written straight into frame-major
+/// tables of the same shape — no per-channel vectors of the results, no copy to interleave
+/// them. Column c of table b gets what `smooth_splines` gives for that column, bit for bit
+/// (NaN where it gives `None`); `fits[c]` of table b its λ and noise level (`None` there).
+///
+/// # Panics
+/// If a table's length is not a multiple of `width` (`width` 0 with a non-empty table).
+pub fn smooth_table_columns(
+    tables: &[&[f64]],
+    width: usize,
+    dt: f64,
+    settings: &SplineSettings,
+) -> Vec<(SmoothedTable, Vec<Option<ChannelFit>>)> {
+    assert!(
+        tables.iter().all(|t| if width == 0 {
+            t.is_empty()
+        } else {
+            t.len() % width == 0
+        }),
+        "every table holds whole rows of {width} columns"
+    );
+    if width == 0 {
+        let empty = SmoothedTable {
+            value: Vec::new(),
+            rate: Vec::new(),
+            accel: Vec::new(),
+        };
+        return tables.iter().map(|_| (empty.clone(), Vec::new())).collect();
     }
-    out
+    let out = Tables {
+        width,
+        tables: tables
+            .iter()
+            .map(|t| {
+                Mutex::new(SmoothedTable {
+                    value: vec![f64::NAN; t.len()],
+                    rate: vec![f64::NAN; t.len()],
+                    accel: vec![f64::NAN; t.len()],
+                })
+            })
+            .collect(),
+        fits: (0..tables.len() * width).map(|_| OnceLock::new()).collect(),
+    };
+    smooth_by_order(&TableColumns { tables, width }, dt, settings, &out);
+    let mut fits = out.fits.into_iter().map(|f| f.into_inner().flatten());
+    out.tables
+        .into_iter()
+        .map(|t| {
+            let t = t
+                .into_inner()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            (t, fits.by_ref().take(width).collect())
+        })
+        .collect()
+}
+
+/// [`smooth_splines_d`] of the order of `settings`.
+fn smooth_by_order(
+    signals: &(impl Signals + ?Sized),
+    dt: f64,
+    settings: &SplineSettings,
+    sink: &impl Sink,
+) {
+    match settings.order {
+        4 => smooth_splines_d::<4>(signals, dt, settings, sink),
+        5 => smooth_splines_d::<5>(signals, dt, settings, sink),
+        6 => smooth_splines_d::<6>(signals, dt, settings, sink),
+        7 => smooth_splines_d::<7>(signals, dt, settings, sink),
+        _ => smooth_splines_d::<3>(signals, dt, settings, sink),
+    }
 }
 
 #[cfg(test)]
@@ -1512,5 +1753,72 @@ mod tests {
                 &format!("signal {i}"),
             );
         }
+    }
+
+    #[test]
+    fn table_columns_are_smoothed_into_their_tables_as_one_at_a_time_bit_for_bit() {
+        // two tables of 9 columns: complete columns (lanes, several λ), one with a gap
+        // (the one-signal pass), a constant one, one too short to smooth (None: NaN)
+        let width = 9;
+        let table = |rows: usize, seed: u64| -> Vec<f64> {
+            let cols: Vec<Vec<f64>> = (0..width)
+                .map(|c| match c {
+                    6 => {
+                        let mut y = signal(rows, seed + 6, 0.7, 2e-3);
+                        y[rows / 3..rows / 3 + 7].fill(f64::NAN);
+                        y
+                    }
+                    7 => vec![0.25; rows],
+                    8 => (0..rows)
+                        .map(|k| if k < 4 { k as f64 } else { f64::NAN })
+                        .collect(),
+                    _ => signal(
+                        rows,
+                        seed + c as u64,
+                        0.3 + 0.25 * c as f64,
+                        1e-3 * (1 + c % 3) as f64,
+                    ),
+                })
+                .collect();
+            (0..rows * width)
+                .map(|e| cols[e % width][e / width])
+                .collect()
+        };
+        let (a, b) = (table(3000, 70), table(400, 90));
+        let st = SplineSettings::default();
+        let out = smooth_table_columns(&[&a, &b], width, 0.01, &st);
+        assert_eq!(out.len(), 2);
+        for ((t, fits), input) in out.iter().zip([&a, &b]) {
+            let rows = input.len() / width;
+            assert_eq!(fits.len(), width);
+            for c in 0..width {
+                let col: Vec<f64> = (0..rows).map(|k| input[k * width + c]).collect();
+                let want = smooth_spline(&col, 0.01, &st);
+                let got = |v: &[f64]| -> Vec<u64> {
+                    (0..rows).map(|k| v[k * width + c].to_bits()).collect()
+                };
+                match want {
+                    Some(w) => {
+                        let f = fits[c].expect("smoothed");
+                        assert_eq!(f.log_lambda.to_bits(), w.log_lambda.to_bits(), "λ {c}");
+                        assert_eq!(f.noise_sd.to_bits(), w.noise_sd.to_bits(), "σ {c}");
+                        for (g, w) in [
+                            (got(&t.value), &w.value),
+                            (got(&t.rate), &w.rate),
+                            (got(&t.accel), &w.accel),
+                        ] {
+                            let w: Vec<u64> = w.iter().map(|x| x.to_bits()).collect();
+                            assert_eq!(g, w, "column {c} of a {rows}-row table");
+                        }
+                    }
+                    None => {
+                        assert_eq!(c, 8, "only the short column fails");
+                        assert!(fits[c].is_none());
+                        assert!((0..rows).all(|k| t.value[k * width + c].is_nan()));
+                    }
+                }
+            }
+        }
+        assert!(smooth_table_columns(&[&[]], 0, 0.01, &st)[0].1.is_empty());
     }
 }
