@@ -223,7 +223,7 @@ fn frame_has_problem(o: &Outcome, k: usize) -> bool {
 
 /// Per-frame entries of report.json for every frame with a problem (flagged, not converged,
 /// not solved) — the record of every frame is [`frames_columns`] (and `frames.csv`,
-/// [`frames_table`]).
+/// [`frames_row`]).
 pub fn problem_frames_json(o: &Outcome) -> Vec<Value> {
     (0..o.time.len())
         .filter(|&k| frame_has_problem(o, k))
@@ -387,38 +387,31 @@ fn dyn_code(s: invdyn::DynStatus) -> f64 {
     }
 }
 
-/// Rows of `frames.csv` ([`frames_header`]).
-pub fn frames_table(o: &Outcome) -> Vec<Vec<f64>> {
-    let rep = |row: &mut Vec<f64>, r: Option<&FrameReport>| match r {
-        Some(r) => row.extend([
+/// Row k of `frames.csv` ([`frames_header`]), value by value into `push`.
+pub fn frames_row(o: &Outcome, k: usize, mut push: impl FnMut(f64)) {
+    let rep = |r: Option<&FrameReport>| match r {
+        Some(r) => [
             status_code(r.status),
             r.iterations as f64,
             r.max_violation_before,
             r.max_violation_after,
-        ]),
-        None => row.extend([f64::NAN; 4]),
+        ],
+        None => [f64::NAN; 4],
     };
-    let dynamics = |row: &mut Vec<f64>, d: &invdyn::TrialDynamics, k: usize| match d.frame(k) {
-        Some(f) => row.extend([dyn_code(f.status), f.residuals.equations_of_motion]),
-        None => row.extend([f64::NAN; 2]),
+    let dynamics = |d: &invdyn::TrialDynamics| match d.frame(k) {
+        Some(f) => [dyn_code(f.status), f.residuals.equations_of_motion],
+        None => [f64::NAN; 2],
     };
-    (0..o.time.len())
-        .map(|k| {
-            let mut row = Vec::with_capacity(23);
-            row.push(k as f64);
-            row.push(o.time[k]);
-            row.push(f64::from(u8::from(
-                o.flagged_frames.binary_search(&k).is_ok(),
-            )));
-            rep(&mut row, o.ik_reports.get(k));
-            rep(&mut row, o.position_reports.get(k));
-            rep(&mut row, o.rate_reports.get(k).map(|r| &r.velocity));
-            rep(&mut row, o.rate_reports.get(k).map(|r| &r.acceleration));
-            dynamics(&mut row, &o.loads, k);
-            dynamics(&mut row, &o.baseline_loads, k);
-            row
-        })
-        .collect()
+    let flagged = f64::from(u8::from(o.flagged_frames.binary_search(&k).is_ok()));
+    [k as f64, o.time[k], flagged]
+        .into_iter()
+        .chain(rep(o.ik_reports.get(k)))
+        .chain(rep(o.position_reports.get(k)))
+        .chain(rep(o.rate_reports.get(k).map(|r| &r.velocity)))
+        .chain(rep(o.rate_reports.get(k).map(|r| &r.acceleration)))
+        .chain(dynamics(&o.loads))
+        .chain(dynamics(&o.baseline_loads))
+        .for_each(&mut push);
 }
 
 fn max_of(v: impl Iterator<Item = f64>) -> f64 {

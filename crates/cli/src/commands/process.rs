@@ -489,8 +489,14 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         anyhow::Ok(vec![kp, lp])
     };
     let write_frames = || -> anyhow::Result<Vec<PathBuf>> {
-        let table = on_pool(|| cli::report::frames_table(&outcome));
-        cli::io::write_csv(&frames_path, &cli::report::frames_header(), &table, &inputs)?;
+        let header = cli::report::frames_header();
+        cli::io::write_csv_rows(
+            &frames_path,
+            &header,
+            outcome.time.len(),
+            &inputs,
+            |k, row| cli::report::frames_row(&outcome, k, |v| row.push(v)),
+        )?;
         Ok(vec![frames_path.clone()])
     };
     let plot_dir = out.join("plots");
