@@ -911,10 +911,29 @@ fn corrected_chain(
             let (sm, info) =
                 smooth_all(&angles, nj, dt, rate_hz, &settings.smoother, &angle_names)?;
             lap("smoothing_angles", &mut timings);
-            // (zeroed, not filled: every entry is written below, the frames in parallel, so
-            // the pages are first touched in parallel)
+            // the natural-coordinate spline of the IK result on the end segments only, both
+            // in one call (one length: they share the gain tables), before the IK positions'
+            // memory becomes the corrected positions
+            let t_end = frames.saturating_sub(1) as f64 * dt;
+            let tb = settings.end_blend_s;
+            let ends = if tb > 0.0 && frames > 1 {
+                let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
+                let part = |start: usize| &q[start * n..(start + seg) * n];
+                let parts: Vec<&[f64]> = if seg == frames {
+                    vec![part(0)]
+                } else {
+                    vec![part(0), part(frames - seg)]
+                };
+                let kn = smooth_blocks(&parts, n, dt, rate_hz, &settings.smoother, names)?;
+                Some((seg, kn))
+            } else {
+                None
+            };
+            // (q's memory holds the IK positions, qd and qdd are zeroed, not filled: every
+            // entry is written below, the frames in parallel, so the new pages are first
+            // touched in parallel)
             let mut k = Kinematics {
-                q: vec![0.0; frames * n],
+                q,
                 qd: vec![0.0; frames * n],
                 qdd: vec![0.0; frames * n],
             };
@@ -941,19 +960,7 @@ fn corrected_chain(
                         }
                     },
                 );
-            if settings.end_blend_s > 0.0 && frames > 1 {
-                let t_end = (frames - 1) as f64 * dt;
-                let tb = settings.end_blend_s;
-                // the natural-coordinate spline of the IK result on an end segment only
-                let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
-                // both end segments in one call (one length: they share the gain tables)
-                let part = |start: usize| &q[start * n..(start + seg) * n];
-                let parts: Vec<&[f64]> = if seg == frames {
-                    vec![part(0)]
-                } else {
-                    vec![part(0), part(frames - seg)]
-                };
-                let ends = smooth_blocks(&parts, n, dt, rate_hz, &settings.smoother, names)?;
+            if let Some((seg, ends)) = ends {
                 for (start, (kn, _)) in [0, frames - seg].into_iter().zip(ends) {
                     for g in 0..seg {
                         let f = start + g;
