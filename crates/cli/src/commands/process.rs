@@ -379,7 +379,7 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         ),
         None => None,
     };
-    let loaded = timed(&mut io_timings, "read_trial", || {
+    let mut loaded = timed(&mut io_timings, "read_trial", || {
         cli::io::load_trial(
             &model,
             &args.markers,
@@ -455,6 +455,8 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     // (each whole, through a temporary file and a rename).
     let trc_path = out.join("markers_corrected.trc");
     let frames_path = out.join("frames.csv");
+    // the measured markers are no longer needed: their memory takes the corrected ones
+    let spare = std::mem::take(&mut loaded.input.markers);
     let write_trc = || -> anyhow::Result<Vec<PathBuf>> {
         formats::ensure_not_input(&trc_path, &inputs)?;
         // computed on a pool thread (see `on_pool`), written from this one
@@ -462,9 +464,8 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
             cli::io::markers_of(
                 om,
                 &outcome.corrected.q,
-                trial.rate_hz,
-                trial.first_frame,
-                trial.units,
+                (trial.rate_hz, trial.first_frame, trial.units),
+                spare,
             )
         });
         formats::trc::write(&trc_path, &corrected_markers).map_err(cli::io::flat)?;
