@@ -533,19 +533,19 @@ pub fn read_kinematics(path: &Path, model: &Model) -> anyhow::Result<(Vec<f64>, 
 
 /// Marker positions of a kinematics (frames × n) through the model's marker map, in the
 /// given units, as a TRC trial with the given rate (Hz) and first frame number (frames with
-/// non-finite coordinates are gaps). The positions are written into the memory of `buf`
+/// non-finite coordinates are gaps). The positions are written into the memory of `spare`
 /// (its content dropped), so that an array no longer needed serves again.
 pub fn markers_of(
     model: &Model,
     q: &[f64],
     (rate_hz, first_frame, units): (f64, usize, formats::Units),
-    buf: Vec<[f64; 3]>,
+    spare: Vec<[f64; 3]>,
 ) -> formats::MarkerTrial {
     let n = model.n_coords();
     let nm = model.markers.len();
     let frames = q.len() / n.max(1);
     let scale = 1.0 / units.to_metres();
-    let mut positions = buf;
+    let mut positions = spare;
     positions.clear();
     positions.resize(frames * nm, [f64::NAN; 3]);
     let mut buf = vec![[0.0; 3]; nm];
