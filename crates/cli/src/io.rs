@@ -732,4 +732,30 @@ mod tests {
         assert_eq!(to_b4.force, vec![[0.0, 0.0, 0.0], [1.0, 0.0, 20.0]]);
         assert_eq!(to_b1.name, "fp1:B1");
     }
+
+    #[test]
+    fn corrected_markers_do_not_depend_on_the_spare_array_they_are_written_into() {
+        // three frames: the reference pose (markers in mm from the model's positions in m),
+        // a frame with a NaN coordinate (a gap) and the pose again
+        let model = tests_model();
+        let q0 = model.reference_q();
+        let n = q0.len();
+        let mut q: Vec<f64> = q0.iter().chain(&q0).chain(&q0).copied().collect();
+        q[n + 3] = f64::NAN;
+        let mut want = vec![[0.0; 3]; model.markers.len()];
+        model.marker_positions(&q0, &mut want);
+        let meta = (100.0, 7, formats::Units::Mm);
+        let nm = model.markers.len();
+        for spare in [Vec::new(), vec![[5.0; 3]; 2], vec![[-1.0; 3]; 10 * nm]] {
+            let t = markers_of(&model, &q, meta, spare);
+            assert_eq!((t.n_frames, t.first_frame, t.rate_hz), (3, 7, 100.0));
+            assert_eq!(t.positions.len(), 3 * nm);
+            for m in 0..nm {
+                let mm = want[m].map(|v| v * (1.0 / formats::Units::Mm.to_metres()));
+                assert_eq!(t.positions[m], mm, "frame 0, marker {m}");
+                assert!(t.positions[nm + m].iter().all(|v| v.is_nan()), "the gap");
+                assert_eq!(t.positions[2 * nm + m], mm, "frame 2, marker {m}");
+            }
+        }
+    }
 }
