@@ -769,6 +769,12 @@ pub(crate) fn unscaled(x: [f64; 3], y0: f64, scale: f64, dt: f64) -> [f64; 3] {
     ]
 }
 
+/// The noise standard deviation in signal units from σ̂² of the normalised signal.
+#[inline(always)]
+pub(crate) fn noise_sd(scale: f64, sigma2: f64) -> f64 {
+    scale * sigma2.sqrt()
+}
+
 /// Value, rate and acceleration of n smoothed scaled states, state i of step k being `x(k, i)`.
 fn smoothed_by(
     n: usize,
@@ -795,7 +801,7 @@ fn smoothed_by(
         rate,
         accel,
         log_lambda,
-        noise_sd: scale * sigma2.sqrt(),
+        noise_sd: noise_sd(scale, sigma2),
     }
 }
 

@@ -19,9 +19,9 @@
 
 use crate::smooth::{
     beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
-    mat_mul, model, normalise, predict, prior, propagate, smoothed_from, smoothed_from_lane,
-    steady_reached, transpose, trivial, unscaled, update_covariance, Brent, Smoothed,
-    SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    mat_mul, model, noise_sd, normalise, predict, prior, propagate, smoothed_from,
+    smoothed_from_lane, steady_reached, transpose, trivial, unscaled, update_covariance, Brent,
+    Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
@@ -1499,7 +1499,7 @@ impl Sink for Tables {
     fn put_lane<const D: usize>(&self, i: usize, xs: &[[[f64; LANES]; D]], l: usize, u: &Unscale) {
         let fit = ChannelFit {
             log_lambda: u.log_lambda,
-            noise_sd: u.scale * u.sigma2.sqrt(),
+            noise_sd: noise_sd(u.scale, u.sigma2),
         };
         let sample = |k: usize| {
             let x = &xs[k];
@@ -1548,14 +1548,6 @@ pub fn smooth_table_columns(
         }),
         "every table holds whole rows of {width} columns"
     );
-    if width == 0 {
-        let empty = SmoothedTable {
-            value: Vec::new(),
-            rate: Vec::new(),
-            accel: Vec::new(),
-        };
-        return tables.iter().map(|_| (empty.clone(), Vec::new())).collect();
-    }
     let out = Tables {
         width,
         tables: tables
