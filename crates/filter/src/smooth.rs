@@ -253,6 +253,17 @@ pub(crate) const PRUNE_CHECK: usize = 64;
 /// Steps between two tests for the steady state of the Riccati recursion.
 pub(crate) const STEADY_CHECK: usize = 8;
 
+/// Relative change of the predicted covariance, over [`STEADY_CHECK`] steps, below which the
+/// Riccati recursion counts as steady ([`steady_reached`]): from there on the gain and the
+/// innovation variance are held. 10⁻¹⁰ leaves the held gains within 2·10⁻⁸ of the
+/// recursion's limit where it converges slowest (order 5, λ = 10³) and within 10⁻¹⁰ from
+/// λ = 10¹⁰ on (test `the_held_steady_gain_is_the_limit_of_the_recursion`), far below what
+/// the likelihood search resolves (λ to [`SEARCH_TOL`], a factor 10^0.005). A tighter test
+/// only lengthens the transients, whose covariance arithmetic dominates the search: 10⁻¹³,
+/// the value until session 12, cost 4 % more instructions over `kinecon process`
+/// (docs/PERFORMANCE.md).
+pub(crate) const STEADY_TOL: f64 = 1e-10;
+
 /// x_k|k−1 = F x_k−1|k−1 for the upper-triangular F of [`model`].
 #[inline(always)]
 pub(crate) fn predict<const D: usize>(f: &M<D>, x: &[f64; D]) -> [f64; D] {
@@ -319,7 +330,7 @@ pub(crate) fn update_covariance<const D: usize>(p: &mut M<D>) -> ([f64; D], f64)
 
 /// The steady-state test of the Riccati recursion, made every [`STEADY_CHECK`] steps: after
 /// the first 2D samples, the predicted covariance `now` differs from `prev` (that of the
-/// last test) by at most 1e-13 of its largest entry.
+/// last test) by at most [`STEADY_TOL`] of its largest entry.
 #[inline(always)]
 pub(crate) fn steady_reached<const D: usize>(seen: usize, now: &M<D>, prev: &M<D>) -> bool {
     let scale = now.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -328,7 +339,7 @@ pub(crate) fn steady_reached<const D: usize>(seen: usize, now: &M<D>, prev: &M<D
         .flatten()
         .zip(prev.iter().flatten())
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    seen > 2 * D && diff <= 1e-13 * scale
+    seen > 2 * D && diff <= STEADY_TOL * scale
 }
 
 /// Adds ln `s` (s ≥ 1, an innovation variance) to the running sum of logarithms held as
@@ -429,7 +440,7 @@ fn kalman<const D: usize>(
                     x[i] += g[i] * e;
                 }
                 // Steady-state test every STEADY_CHECK steps against the predicted covariance
-                // of the last test (a change ≤ 1e-13 of the scale over that many steps).
+                // of the last test (a change ≤ STEADY_TOL of the scale over that many steps).
                 if seen % STEADY_CHECK == 0 {
                     if let Some(prev) = last_pp {
                         if steady_reached(seen, &pp_now, &prev) {

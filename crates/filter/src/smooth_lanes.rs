@@ -22,6 +22,7 @@ use crate::smooth::{
     mat_mul, model, noise_sd, normalise, predict, prior, propagate, smoothed_from,
     smoothed_from_lane, steady_reached, transpose, trivial, unscaled, update_covariance, Brent,
     Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
+    STEADY_TOL,
 };
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
@@ -638,7 +639,7 @@ fn gain_tables_generic<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec
                     }
                 }
                 for l in 0..LANES {
-                    steady_now[l] = seen > 2 * D && diff[l] <= 1e-13 * scale[l];
+                    steady_now[l] = seen > 2 * D && diff[l] <= STEADY_TOL * scale[l];
                 }
             }
             last_pp = pp_now;
@@ -1725,6 +1726,49 @@ mod tests {
                     assert_eq!(t.logs_end.to_bits(), one.logs_end.to_bits(), "{what}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_held_steady_gain_is_the_limit_of_the_recursion() {
+        // the recursion run without the steady-state test, 20000 steps (its limit), against
+        // the gain the table holds from its onset on, for D = 3 and 5 over the λ a search
+        // meets: within 5e-8 (measured: 1.6e-8 at D = 5, λ = 1e3, where the recursion
+        // converges slowest; 1e-10 and less from λ = 1e10 on)
+        fn limit<const D: usize>(lambda: f64) -> ([f64; D], f64) {
+            let (f, q) = model::<D>(0.01, lambda);
+            let (_, mut p) = prior::<D>();
+            let mut last = ([0.0; D], 0.0);
+            for k in 0..20_000 {
+                if k > 0 {
+                    p = propagate(&f, &p, &q);
+                }
+                last = update_covariance(&mut p);
+            }
+            last
+        }
+        fn check<const D: usize>(lambda: f64) {
+            let t = GainTable::<D>::new(20_000, 0.01, lambda);
+            assert!(t.onset < 20_000, "D {D}, λ {lambda}: no steady state");
+            let (g, s) = limit::<D>(lambda);
+            let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+            assert!(
+                rel(t.s_st, s) < 5e-8,
+                "D {D}, λ {lambda}: S {} vs {s}",
+                t.s_st
+            );
+            for i in 0..D {
+                assert!(
+                    rel(t.g_st[i], g[i]) < 5e-8,
+                    "D {D}, λ {lambda}: gain {i} {} vs {}",
+                    t.g_st[i],
+                    g[i]
+                );
+            }
+        }
+        for lambda in [1e3, 1e7, 1e9, 1e10, 1e12, 1e15, 1e20] {
+            check::<3>(lambda);
+            check::<5>(lambda);
         }
     }
 
