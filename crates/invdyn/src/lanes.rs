@@ -309,11 +309,19 @@ fn tree_solve_lanes(
                 if !(best[l] > tol * scale[l]) || !best[l].is_finite() {
                     ok[l] = false;
                 }
-                if p[l] != k {
-                    for c in 0..NB {
-                        let t = a[k][c][l];
-                        a[k][c][l] = a[p[l]][c][l];
-                        a[p[l]][c][l] = t;
+            }
+            // the row exchange: whole lane vectors where every lane pivots on the same row
+            // (consecutive frames mostly do), lane by lane otherwise
+            if p.iter().all(|&r| r == p[0]) {
+                a.swap(k, p[0]);
+            } else {
+                for l in 0..LANES {
+                    if p[l] != k {
+                        for c in 0..NB {
+                            let t = a[k][c][l];
+                            a[k][c][l] = a[p[l]][c][l];
+                            a[p[l]][c][l] = t;
+                        }
                     }
                 }
             }
@@ -340,6 +348,10 @@ fn tree_solve_lanes(
         }
         // solve (as `dense::lu_solve_fixed`)
         for (k, p) in piv.iter().enumerate() {
+            if p.iter().all(|&q| q == p[0]) {
+                r.swap(k, p[0]);
+                continue;
+            }
             for l in 0..LANES {
                 let t = r[k][l];
                 r[k][l] = r[p[l]][l];
@@ -443,11 +455,10 @@ where
     let frame = |f: usize| f * n..(f + 1) * n;
     for (l, okl) in ok.iter_mut().enumerate().take(k) {
         let r = frame(l);
-        *okl = q[r.clone()]
+        // (three slices apart: a chained iterator is not vectorised)
+        *okl = [&q[r.clone()], &qd[r.clone()], &qdd[r]]
             .iter()
-            .chain(&qd[r.clone()])
-            .chain(&qdd[r])
-            .all(|v| v.is_finite());
+            .all(|s| s.iter().all(|v| v.is_finite()));
     }
     // a frame the lanes leave to the one-frame solver
     let one_frame = |f: usize, fo: FrameOut<'_>, sw: &mut Workspace| {

@@ -1261,15 +1261,26 @@ mod tests {
             "four_dof",
         )
         .expect("model");
-        let n = model.n_coords();
         // 21 frames: two full batches of lanes and a partial one; frame 5 has a NaN
-        // velocity, frames 16–20 (the whole last batch) a NaN position
+        // velocity, frames 16–20 (the whole last batch) a NaN position. Near the reference
+        // pose (every lane of a batch pivots alike) and far from it (lanes pivot on
+        // different rows)
+        for spread in [1e-3, 0.5] {
+            lanes_equal_one_frame(&model, spread);
+        }
+        let empty = inverse_dynamics(&model, &InvDynSettings::default(), &[], &[], &[], &[])
+            .expect("no frames");
+        assert!(empty.is_empty() && empty.frame(0).is_none() && empty.iter().next().is_none());
+    }
+
+    fn lanes_equal_one_frame(model: &Model, spread: f64) {
+        let n = model.n_coords();
         let frames = 21;
         let q0 = model.reference_q();
         let mut e = crate::test_common::uniform(0x9E37_79B9_7F4A_7C15);
         let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..frames {
-            q.extend(q0.iter().map(|v| v + 1e-3 * e()));
+            q.extend(q0.iter().map(|v| v + spread * e()));
             qd.extend((0..n).map(|_| e()));
             qdd.extend((0..n).map(|_| 5.0 * e()));
         }
@@ -1293,7 +1304,7 @@ mod tests {
                 formulation,
                 ..Default::default()
             };
-            let trial = inverse_dynamics(&model, &s, &q, &qd, &qdd, &loads).expect("trial");
+            let trial = inverse_dynamics(model, &s, &q, &qd, &qdd, &loads).expect("trial");
             assert_eq!(trial.len(), frames);
             assert!(!trial.is_empty());
             assert_eq!(trial.iter().len(), frames);
@@ -1302,13 +1313,13 @@ mod tests {
                 (model.joints.len(), model.n_constraints())
             );
             assert!(trial.frame(frames).is_none(), "frame(len) is past the end");
-            let mut ws = Workspace::new(&model);
+            let mut ws = Workspace::new(model);
             let mut one = Vec::new();
             for (k, l) in loads.iter().enumerate() {
                 let r = k * n..(k + 1) * n;
                 let mut fd = FrameDynamics::default();
                 inverse_dynamics_frame(
-                    &model,
+                    model,
                     &s,
                     &q[r.clone()],
                     &qd[r.clone()],
@@ -1323,7 +1334,7 @@ mod tests {
                 assert_eq!(
                     frame_bits(view),
                     frame_bits(fd.view()),
-                    "{formulation:?}, frame {k}"
+                    "spread {spread}, {formulation:?}, frame {k}"
                 );
                 one.push(fd);
             }
@@ -1341,8 +1352,5 @@ mod tests {
                 serde_json::json!({ "frames": one })
             );
         }
-        let empty = inverse_dynamics(&model, &InvDynSettings::default(), &[], &[], &[], &[])
-            .expect("no frames");
-        assert!(empty.is_empty() && empty.frame(0).is_none() && empty.iter().next().is_none());
     }
 }
