@@ -494,28 +494,32 @@ where
             ws.qdd[i][l] = *c;
         }
     }
+    // (the workspace's buffers as local slices in the loops below: a store through one
+    // cannot then change where another points, so the lane loops are vectorised)
+    let (wq, wqd, wqdd) = (&ws.q[..], &ws.qd[..], &ws.qdd[..]);
+    let (jv, wc) = (&mut ws.jv[..], &mut ws.c[..]);
     // C(q), C_q's nonzero 3-blocks, Q_d (`Model::eval`, `jacobian_sparse`, `qd_rhs`)
     let mut pos = ZERO;
     for (r, con) in model.constraints.iter().enumerate() {
-        let av = expr_lanes(&con.sp.a, &ws.q, true);
-        let bv = expr_lanes(&con.sp.b, &ws.q, true);
+        let av = expr_lanes(&con.sp.a, wq, true);
+        let bv = expr_lanes(&con.sp.b, wq, true);
         let ab = dot_lanes(&av, &bv);
         for l in 0..LANES {
             pos[l] = pos[l].max((ab[l] - con.sp.c).abs());
         }
-        ws.jv[3 * pat.row_ptr[r]..3 * pat.row_ptr[r + 1]].fill(ZERO);
+        jv[3 * pat.row_ptr[r]..3 * pat.row_ptr[r + 1]].fill(ZERO);
         for t in &plan.terms[plan.terms_ptr[r]..plan.terms_ptr[r + 1]] {
             let other = if t.from_a { &bv } else { &av };
-            for d in 0..3 {
+            for (j, o) in jv[t.e..t.e + 3].iter_mut().zip(other) {
                 for l in 0..LANES {
-                    ws.jv[t.e + d][l] += t.coef * other[d][l];
+                    j[l] += t.coef * o[l];
                 }
             }
         }
-        let ar = expr_lanes(&con.sp.a, &ws.qd, false);
-        let br = expr_lanes(&con.sp.b, &ws.qd, false);
+        let ar = expr_lanes(&con.sp.a, wqd, false);
+        let br = expr_lanes(&con.sp.b, wqd, false);
         let qdr = dot_lanes(&ar, &br);
-        ws.c[r] = std::array::from_fn(|l| -2.0 * qdr[l]);
+        wc[r] = std::array::from_fn(|l| -2.0 * qdr[l]);
     }
     // velocity and acceleration residuals |C_q q̇|, |C_q q̈ − Q_d|
     let (mut vel, mut acc) = (ZERO, ZERO);
@@ -524,16 +528,16 @@ where
         for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
             let s = pat.blocks[e];
             for d in 0..3 {
-                let c = ws.jv[3 * e + d];
+                let (c, xd, xdd) = (&jv[3 * e + d], &wqd[s + d], &wqdd[s + d]);
                 for l in 0..LANES {
-                    v[l] += c[l] * ws.qd[s + d][l];
-                    a[l] += c[l] * ws.qdd[s + d][l];
+                    v[l] += c[l] * xd[l];
+                    a[l] += c[l] * xdd[l];
                 }
             }
         }
         for l in 0..LANES {
             vel[l] = vel[l].max(v[l].abs());
-            acc[l] = acc[l].max((a[l] - ws.c[r][l]).abs());
+            acc[l] = acc[l].max((a[l] - wc[r][l]).abs());
         }
     }
     // Q_e − M q̈, frame by frame (each frame its own loads)
@@ -565,23 +569,27 @@ where
         &mut ok,
     );
     // residual of the equations of motion r = Q_e − M q̈ − C_qᵀλ − Gᵀμ
-    ws.res.copy_from_slice(&ws.rhs);
+    let (res, jv, drv, x) = (&mut ws.res[..], &ws.jv[..], &ws.drv[..], &ws.x[..]);
+    res.copy_from_slice(&ws.rhs);
     for r in 0..m {
-        let lam = ws.x[r];
+        let lam = x[r];
         for e in pat.row_ptr[r]..pat.row_ptr[r + 1] {
             let s = pat.blocks[e];
-            for d in 0..3 {
+            for (ri, c) in res[s..s + 3].iter_mut().zip(&jv[3 * e..3 * e + 3]) {
                 for l in 0..LANES {
-                    ws.res[s + d][l] -= ws.jv[3 * e + d][l] * lam[l];
+                    ri[l] -= c[l] * lam[l];
                 }
             }
         }
     }
     for &(d, o) in &plan.tree.drv_blocks {
-        let mu = ws.x[m + d];
-        for i in o..o + NB {
+        let mu = x[m + d];
+        for (ri, g) in res[o..o + NB]
+            .iter_mut()
+            .zip(&drv[d * n + o..d * n + o + NB])
+        {
             for l in 0..LANES {
-                ws.res[i][l] -= ws.drv[d * n + i][l] * mu[l];
+                ri[l] -= g[l] * mu[l];
             }
         }
     }
