@@ -98,20 +98,6 @@ pub struct Smoothed {
 
 pub(crate) type M<const D: usize> = [[f64; D]; D];
 
-pub(crate) fn mat_mul<const D: usize>(a: &M<D>, b: &M<D>) -> M<D> {
-    let mut c = [[0.0; D]; D];
-    for i in 0..D {
-        for j in 0..D {
-            let mut s = 0.0;
-            for k in 0..D {
-                s += a[i][k] * b[k][j];
-            }
-            c[i][j] = s;
-        }
-    }
-    c
-}
-
 /// P⁺ = F P Fᵀ + Q for the upper-triangular F of [`model`] and a symmetric P: A = F P skips
 /// F's zeros, and only the upper triangle of A Fᵀ is formed (then mirrored), 110 instead of
 /// 250 multiply-adds for m = 5 — the covariance recursion is most of the filter's cost
@@ -152,38 +138,69 @@ pub(crate) fn transpose<const D: usize>(a: &M<D>) -> M<D> {
     t
 }
 
-/// Inverse by Gauss–Jordan with partial pivoting; `None` if singular.
-pub(crate) fn inverse<const D: usize>(a: &M<D>) -> Option<M<D>> {
-    let mut m = *a;
-    let mut inv = [[0.0; D]; D];
-    for (i, row) in inv.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for c in 0..D {
-        let p = (c..D).max_by(|&x, &y| m[x][c].abs().total_cmp(&m[y][c].abs()))?;
-        if !(m[p][c].abs() > 0.0) || !m[p][c].is_finite() {
-            return None;
-        }
-        m.swap(c, p);
-        inv.swap(c, p);
-        let d = 1.0 / m[c][c];
+/// The Rauch–Tung–Striebel gain C = P_k|k Fᵀ P_k+1|k⁻¹ from the filtered covariance `pf`,
+/// the predicted one `pp` (= F pf Fᵀ + Q, symmetric positive definite) and the model's
+/// upper-triangular F: with both covariances symmetric, C = Xᵀ for X = pp⁻¹ (F pf), which a
+/// Cholesky factorisation of pp and two triangular solves give in about half the operations
+/// of an explicit inverse and two products (and with the backward stability of Cholesky on a
+/// positive definite matrix). `None` where pp is not numerically positive definite.
+pub(crate) fn smoother_gain<const D: usize>(pf: &M<D>, pp: &M<D>, f: &M<D>) -> Option<M<D>> {
+    // B = F pf (F upper triangular)
+    let mut x = [[0.0; D]; D];
+    for i in 0..D {
         for j in 0..D {
-            m[c][j] *= d;
-            inv[c][j] *= d;
+            let mut s = 0.0;
+            for k in i..D {
+                s += f[i][k] * pf[k][j];
+            }
+            x[i][j] = s;
         }
-        for r in 0..D {
-            if r != c {
-                let f = m[r][c];
-                if f != 0.0 {
-                    for j in 0..D {
-                        m[r][j] -= f * m[c][j];
-                        inv[r][j] -= f * inv[c][j];
-                    }
+    }
+    // pp = L Lᵀ (lower triangle of `l`, reciprocal pivots in `d`)
+    let mut l = [[0.0; D]; D];
+    let mut d = [0.0; D];
+    for i in 0..D {
+        for j in 0..=i {
+            let mut s = pp[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if !(s > 0.0 && s.is_finite()) {
+                    return None;
                 }
+                l[i][i] = s.sqrt();
+                d[i] = 1.0 / l[i][i];
+            } else {
+                l[i][j] = s * d[j];
             }
         }
     }
-    Some(inv)
+    // L Y = B, then Lᵀ X = Y, every column of B at once
+    for i in 0..D {
+        for k in 0..i {
+            let lik = l[i][k];
+            for j in 0..D {
+                x[i][j] -= lik * x[k][j];
+            }
+        }
+        for j in 0..D {
+            x[i][j] *= d[i];
+        }
+    }
+    for i in (0..D).rev() {
+        for k in i + 1..D {
+            let lki = l[k][i];
+            for j in 0..D {
+                x[i][j] -= lki * x[k][j];
+            }
+        }
+        for j in 0..D {
+            x[i][j] *= d[i];
+        }
+    }
+    let c = transpose(&x);
+    c.iter().flatten().all(|v| v.is_finite()).then_some(c)
 }
 
 fn factorial(k: usize) -> f64 {
@@ -517,7 +534,6 @@ fn kalman<const D: usize>(
 fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]>> {
     let n = s.xf.len();
     let (f, _) = model::<D>(h, lambda);
-    let ft = transpose(&f);
     let mut xs = s.xf.clone();
     let mut c = [[0.0; D]; D];
     for k in (0..n.saturating_sub(1)).rev() {
@@ -525,8 +541,11 @@ fn rts<const D: usize>(s: &Store<D>, h: f64, lambda: f64) -> Option<Vec<[f64; D]
         // C = P_k|k Fᵀ P_k+1|k⁻¹ is then the previous step's.
         let same = k + 2 < n && s.idx[k] == s.idx[k + 1] && s.idx[k + 1] == s.idx[k + 2];
         if !same {
-            let inv = inverse(&s.cov[s.idx[k + 1] as usize].0)?;
-            c = mat_mul(&mat_mul(&s.cov[s.idx[k] as usize].1, &ft), &inv);
+            c = smoother_gain(
+                &s.cov[s.idx[k] as usize].1,
+                &s.cov[s.idx[k + 1] as usize].0,
+                &f,
+            )?;
         }
         let mut d = [0.0; D];
         for i in 0..D {
@@ -887,6 +906,50 @@ pub fn smooth_spline(y: &[f64], dt: f64, settings: &SplineSettings) -> Option<Sm
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+
+    #[test]
+    fn the_smoother_gain_solves_its_defining_equation() {
+        // C P_k+1|k = P_k|k Fᵀ along the filter's covariance recursion (diffuse start to the
+        // steady state), orders 3 and 5, λ from the search's smallest to no smoothing: the
+        // residual at the rounding level of a backward-stable solve
+        fn check<const D: usize>(lambda: f64, steps: usize) {
+            let (f, q) = model::<D>(0.01, lambda);
+            let (_, mut p) = prior::<D>();
+            update_covariance(&mut p);
+            for k in 1..steps {
+                let pp = propagate(&f, &p, &q);
+                let c = smoother_gain(&p, &pp, &f).expect("positive definite");
+                let norm = |m: &M<D>| m.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs()));
+                let mut worst = 0.0f64;
+                for i in 0..D {
+                    for j in 0..D {
+                        let cp: f64 = (0..D).map(|m| c[i][m] * pp[m][j]).sum();
+                        let pft: f64 = (0..D).map(|m| p[i][m] * f[j][m]).sum();
+                        worst = worst.max((cp - pft).abs());
+                    }
+                }
+                let scale = D as f64 * norm(&c) * norm(&pp);
+                assert!(
+                    worst <= 1e-12 * scale,
+                    "D {D}, λ {lambda}, step {k}: residual {worst:e} of {scale:e}"
+                );
+                p = pp;
+                update_covariance(&mut p);
+            }
+        }
+        for lambda in [1e-2, 1e3, 1e9, 1e12, 1e20] {
+            check::<3>(lambda, 400);
+            check::<5>(lambda, 400);
+        }
+        // the search's smallest λ (the optimum of a coordinate that does not move), whose
+        // transient lasts a whole trial
+        check::<3>(1e-4, 6001);
+        check::<5>(1e-4, 6001);
+        // not positive definite: no gain
+        let (f, _) = model::<3>(0.01, 1.0);
+        let indefinite = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        assert!(smoother_gain(&indefinite, &indefinite, &f).is_none());
+    }
 
     /// Deterministic standard normal numbers (Box–Muller on a 64-bit LCG), for tests.
     pub(crate) fn normals(n: usize, seed: u64) -> Vec<f64> {

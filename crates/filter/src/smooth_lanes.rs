@@ -18,11 +18,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::smooth::{
-    beyond_prune, finish, grid_point, inverse, log_likelihood, log_product_flush, log_product_push,
-    mat_mul, model, noise_sd, normalise, predict, prior, propagate, smoothed_from,
-    smoothed_from_lane, steady_reached, transpose, trivial, unscaled, update_covariance, Brent,
-    Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
-    STEADY_TOL,
+    beyond_prune, finish, grid_point, log_likelihood, log_product_flush, log_product_push, model,
+    noise_sd, normalise, predict, prior, propagate, smoothed_from, smoothed_from_lane,
+    smoother_gain, steady_reached, trivial, unscaled, update_covariance, Brent, Smoothed,
+    SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK, STEADY_TOL,
 };
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
@@ -704,17 +703,14 @@ impl<const D: usize> SmootherPlan<D> {
     pub(crate) fn new(n: usize, h: f64, lambda: f64) -> Option<SmootherPlan<D>> {
         let gains = GainTable::<D>::with_covariances(n, h, lambda);
         let (f, _) = model::<D>(h, lambda);
-        let ft = transpose(&f);
         let onset = gains.onset;
         let cov = &gains.cov;
         let mut c = Vec::with_capacity(onset.min(n.saturating_sub(1)));
         for k in 0..onset.min(n.saturating_sub(1)) {
-            let inv = inverse(&cov[k + 1].0)?;
-            c.push(mat_mul(&mat_mul(&cov[k].1, &ft), &inv));
+            c.push(smoother_gain(&cov[k].1, &cov[k + 1].0, &f)?);
         }
         let c_st = if onset < n.saturating_sub(1) {
-            let inv = inverse(&cov[onset].0)?;
-            mat_mul(&mat_mul(&cov[onset].1, &ft), &inv)
+            smoother_gain(&cov[onset].1, &cov[onset].0, &f)?
         } else {
             [[0.0; D]; D]
         };
