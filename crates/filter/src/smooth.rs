@@ -104,16 +104,7 @@ pub(crate) type M<const D: usize> = [[f64; D]; D];
 /// until the steady state.
 #[inline(always)]
 pub(crate) fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
-    let mut a = [[0.0; D]; D];
-    for i in 0..D {
-        for j in 0..D {
-            let mut s = 0.0;
-            for k in i..D {
-                s += f[i][k] * p[k][j];
-            }
-            a[i][j] = s;
-        }
-    }
+    let a = upper_mul(f, p);
     let mut b = [[0.0; D]; D];
     for i in 0..D {
         for j in i..D {
@@ -126,6 +117,22 @@ pub(crate) fn propagate<const D: usize>(f: &M<D>, p: &M<D>, q: &M<D>) -> M<D> {
         }
     }
     b
+}
+
+/// F P for an upper-triangular F (its zeros skipped).
+#[inline(always)]
+fn upper_mul<const D: usize>(f: &M<D>, p: &M<D>) -> M<D> {
+    let mut a = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            let mut s = 0.0;
+            for k in i..D {
+                s += f[i][k] * p[k][j];
+            }
+            a[i][j] = s;
+        }
+    }
+    a
 }
 
 pub(crate) fn transpose<const D: usize>(a: &M<D>) -> M<D> {
@@ -145,17 +152,8 @@ pub(crate) fn transpose<const D: usize>(a: &M<D>) -> M<D> {
 /// of an explicit inverse and two products (and with the backward stability of Cholesky on a
 /// positive definite matrix). `None` where pp is not numerically positive definite.
 pub(crate) fn smoother_gain<const D: usize>(pf: &M<D>, pp: &M<D>, f: &M<D>) -> Option<M<D>> {
-    // B = F pf (F upper triangular)
-    let mut x = [[0.0; D]; D];
-    for i in 0..D {
-        for j in 0..D {
-            let mut s = 0.0;
-            for k in i..D {
-                s += f[i][k] * pf[k][j];
-            }
-            x[i][j] = s;
-        }
-    }
+    // B = F pf, overwritten by X below
+    let mut x = upper_mul(f, pf);
     // pp = L Lᵀ (lower triangle of `l`, reciprocal pivots in `d`)
     let mut l = [[0.0; D]; D];
     let mut d = [0.0; D];
