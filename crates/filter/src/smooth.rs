@@ -354,6 +354,14 @@ pub(crate) fn steady_reached<const D: usize>(seen: usize, now: &M<D>, prev: &M<D
         .flatten()
         .zip(prev.iter().flatten())
         .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    steady_by::<D>(seen, diff, scale)
+}
+
+/// The criterion of [`steady_reached`] from the largest change `diff` of the predicted
+/// covariance since the last test and its largest entry `scale` (the lane recursions
+/// compute both per lane).
+#[inline(always)]
+pub(crate) fn steady_by<const D: usize>(seen: usize, diff: f64, scale: f64) -> bool {
     seen > 2 * D && diff <= STEADY_TOL * scale
 }
 

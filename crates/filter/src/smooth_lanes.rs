@@ -20,8 +20,8 @@
 use crate::smooth::{
     beyond_prune, finish, grid_point, log_likelihood, log_product_flush, log_product_push, model,
     noise_sd, normalise, predict, prior, propagate, smoothed_from, smoothed_from_lane,
-    smoother_gain, steady_reached, trivial, unscaled, update_covariance, Brent, Smoothed,
-    SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK, STEADY_TOL,
+    smoother_gain, steady_by, steady_reached, trivial, unscaled, update_covariance, Brent,
+    Smoothed, SplineSettings, Trivial, GRID_STEPS, M, PRUNE_CHECK, SEARCH_TOL, STEADY_CHECK,
 };
 use rayon::prelude::*;
 use std::sync::{Mutex, OnceLock};
@@ -638,7 +638,7 @@ fn gain_tables_generic<const D: usize>(n: usize, h: f64, lambdas: &[f64]) -> Vec
                     }
                 }
                 for l in 0..LANES {
-                    steady_now[l] = seen > 2 * D && diff[l] <= STEADY_TOL * scale[l];
+                    steady_now[l] = steady_by::<D>(seen, diff[l], scale[l]);
                 }
             }
             last_pp = pp_now;
