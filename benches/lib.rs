@@ -3,46 +3,25 @@
 //! `docs/PERFORMANCE.md`.
 //!
 //! This library holds what the benchmarks share: the benchmark data (the four-DOF model and
-//! its σ = 3 mm noisy markers from `../shared/bench/four_dof`), rates by central
+//! its σ = 3 mm noisy markers from `../shared/bench/four_dof`, read by `testkit`), rates by central
 //! differences, tiling to long trials, and a generated N-body revolute chain for the
 //! model-size scaling.
 
 use natcoord::{BodyFit, MarkerMap, Model};
-use std::path::PathBuf;
-
-/// The workspace root.
-pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// The shared data directory (`$KINECON_SHARED`, default `../shared` beside the workspace).
-pub fn shared() -> PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join("../shared"))
-}
 
 /// The four-DOF benchmark model (`examples/four_dof/model.json`).
 pub fn four_dof() -> Model {
-    Model::from_file(root().join("examples/four_dof/model.json")).expect("four-DOF model")
+    testkit::model()
 }
 
 /// Measured coordinates (frames × n) of the σ = 3 mm noisy markers (TRC in mm) of the
 /// four-DOF benchmark (eq. 19).
 pub fn measured(model: &Model) -> Vec<f64> {
-    let text = std::fs::read_to_string(shared().join("bench/four_dof/markers_noisy_3mm.trc"))
-        .expect("markers_noisy_3mm.trc");
     let map = MarkerMap::new(model);
     let n = model.n_coords();
     let mut fits = vec![BodyFit::Missing; model.bodies.len()];
     let mut out = Vec::new();
-    for line in text.lines().skip(5).filter(|l| !l.trim().is_empty()) {
-        let v: Vec<f64> = line
-            .split('\t')
-            .skip(2)
-            .map(|x| x.trim().parse::<f64>().expect("number") / 1000.0)
-            .collect();
-        let mk: Vec<[f64; 3]> = v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
+    for mk in testkit::read_trc_m("markers_noisy_3mm.trc") {
         let mut q = vec![0.0; n];
         map.measured_coordinates(model, &mk, &mut q, &mut fits);
         out.extend(q);

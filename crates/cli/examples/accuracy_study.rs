@@ -301,17 +301,9 @@ fn ablation() {
     }
 }
 
-fn shared() -> std::path::PathBuf {
-    std::env::var_os("KINECON_SHARED")
-        .map(Into::into)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared")
-        })
-}
-
 fn public() {
     let model = synth::four_dof_model().expect("model");
-    let dir = shared().join("bench/four_dof");
+    let dir = testkit::shared().join("bench/four_dof");
     let trc = formats::trc::read(dir.join("markers_noisy_3mm.trc"))
         .expect("trc")
         .in_metres();

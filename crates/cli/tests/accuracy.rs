@@ -5,10 +5,9 @@
 
 use cli::accuracy::{compare, Truth};
 use cli::pipeline::{process_trial, ProcessSettings, Sequence, TrialInput};
-use std::path::PathBuf;
 
 mod common;
-use common::shared;
+use common::{model, shared};
 
 fn public_input(model: &natcoord::Model) -> TrialInput {
     trial_input(model, "markers_noisy_3mm.trc", None)
@@ -56,13 +55,6 @@ fn trial_input(model: &natcoord::Model, file: &str, noise: Option<(f64, u64)>) -
         markers,
         forces: vec![force],
     }
-}
-
-fn model() -> natcoord::Model {
-    natcoord::Model::from_file(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
-    )
-    .expect("model")
 }
 
 #[test]

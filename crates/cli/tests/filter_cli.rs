@@ -7,6 +7,7 @@ use std::path::Path;
 
 mod common;
 use common::{kinecon, shared as shared_dir};
+use testkit::floats;
 
 fn case(name: &str) -> Value {
     let path = shared_dir().join("reference/filter/filtfilt_vectors.json");
@@ -19,14 +20,6 @@ fn case(name: &str) -> Value {
         .find(|c| c["name"] == name)
         .cloned()
         .unwrap_or_else(|| panic!("no case {name}"))
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
 }
 
 fn write_csv(path: &Path, rate: f64, cols: &[(&str, Vec<f64>)]) {

@@ -35,29 +35,8 @@ fn read_trc(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 /// (header lines up to `endheader` without the first (file name), labels, rows) of a MOT.
 fn read_mot(path: &Path) -> (Vec<String>, Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(path).expect("mot");
-    let mut lines = text.lines();
-    lines.next();
-    let header: Vec<String> = lines
-        .by_ref()
-        .take_while(|l| l.trim() != "endheader")
-        .map(String::from)
-        .collect();
-    let labels = lines
-        .next()
-        .expect("labels")
-        .split('\t')
-        .map(String::from)
-        .collect();
-    let rows = lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.split('\t')
-                .map(|x| x.trim().parse().expect("num"))
-                .collect()
-        })
-        .collect();
-    (header, labels, rows)
+    let m = testkit::read_mot_file(path);
+    (m.header, m.labels, m.rows)
 }
 
 /// max |a − b| over all cells, checking shapes.

@@ -8,41 +8,33 @@
 //! ```
 
 use driven::{SimulationSettings, Stabilization, TorqueInterpolation, TorqueSeries};
-// the shared-benchmark readers of the crate's tests (paths, CSV, the tip-force series)
-#[path = "../tests/common/mod.rs"]
-mod common;
-use common::{model, read_csv, truth_forces};
 
 fn main() {
-    let model = model();
-    let (h, loads) = read_csv("truth_loads.csv");
-    let cols: Vec<usize> = model
-        .joints
+    // the shared benchmark through testkit (the readers of driven's tests)
+    let model = testkit::model();
+    let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    let (time, values) = testkit::truth_torques(&names);
+    let torques = TorqueSeries { time, values };
+    let nat = testkit::truth_natural();
+    let (q0, qd0) = (nat[0].1.clone(), nat[0].2.clone());
+    let joints = testkit::truth_joints();
+    let jt: Vec<f64> = joints.iter().map(|r| r.0).collect();
+    let jq: Vec<Vec<f64>> = joints.iter().map(|r| r.1.clone()).collect();
+    let f: Vec<invdyn::ExternalForceSeries> = model
+        .forces
         .iter()
-        .map(|j| {
-            h.iter()
-                .position(|c| *c == format!("{}_tau", j.name))
-                .expect("tau")
+        .map(|force| {
+            let p = testkit::truth_point_force(&force.name);
+            invdyn::ExternalForceSeries {
+                name: force.name.clone(),
+                body: force.body,
+                time: p.time,
+                force: p.force,
+                point: p.point,
+                torque: Vec::new(),
+            }
         })
         .collect();
-    let torques = TorqueSeries {
-        time: loads.iter().map(|r| r[0]).collect(),
-        values: loads
-            .iter()
-            .map(|r| cols.iter().map(|&c| r[c]).collect())
-            .collect(),
-    };
-    let (_, nat) = read_csv("truth_natural.csv");
-    let (mut q0, mut qd0) = (Vec::new(), Vec::new());
-    for b in 0..4 {
-        let o = 1 + 36 * b;
-        q0.extend_from_slice(&nat[0][o..o + 12]);
-        qd0.extend_from_slice(&nat[0][o + 12..o + 24]);
-    }
-    let (_, joints) = read_csv("truth_joints.csv");
-    let jt: Vec<f64> = joints.iter().map(|r| r[0]).collect();
-    let jq: Vec<Vec<f64>> = joints.iter().map(|r| r[1..5].to_vec()).collect();
-    let f = truth_forces(&model);
 
     println!("| stabilisation | torques | dt (s) | angle RMS (rad) | angle max (rad) | max err at 2 s (rad) | max|C| before proj. | max|C| carried | max|C_q q̇| before | max|C_q q̇| carried | wall (ms) |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");

@@ -3,14 +3,7 @@
 
 use filter::{derivative, Method};
 use serde_json::Value;
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
-}
+use testkit::floats;
 
 #[test]
 fn matches_scipy_savgol_including_ends() {

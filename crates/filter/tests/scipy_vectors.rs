@@ -6,27 +6,13 @@ use std::path::PathBuf;
 
 use filter::{butter_lowpass, filtfilt, filtfilt_into, FilterError, PadType};
 use serde_json::Value;
-
-fn shared_dir() -> PathBuf {
-    match std::env::var_os("KINECON_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
-}
+use testkit::{floats, shared as shared_dir};
 
 fn load(path: PathBuf) -> Vec<Value> {
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     let v: Value = serde_json::from_str(&text).expect("valid JSON");
     v["cases"].as_array().expect("cases array").clone()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
 }
 
 fn padtype(v: &Value) -> PadType {

@@ -8,7 +8,6 @@
 mod common;
 use common::*;
 use proptest::prelude::*;
-use std::path::PathBuf;
 
 #[derive(Debug, Clone)]
 enum Op {
@@ -72,10 +71,6 @@ fn apply(mut b: Vec<u8>, ops: &[Op]) -> Vec<u8> {
 
 fn load(rel: &str) -> Vec<u8> {
     std::fs::read(real(rel)).unwrap()
-}
-
-fn bench(name: &str) -> PathBuf {
-    shared().join("bench/four_dof").join(name)
 }
 
 /// Writes the mutated bytes to a temp file and runs `read` on it (this also covers the

@@ -1,38 +1,26 @@
 //! Inverse dynamics on the exact kinematics of the shared benchmark against the loads of an
 //! independent dynamics engine (`truth_loads.csv`).
 
-#[path = "../../natcoord/tests/common/mod.rs"]
-mod common;
-
 use invdyn::{AppliedLoad, Formulation, InvDynSettings, NullSpaceMethod};
 
-/// The tip force of `external_forces.mot` (tab separated after `endheader`).
+/// The tip force of `external_forces.mot`, on `body`.
 fn tip_loads(body: usize) -> Vec<Vec<AppliedLoad>> {
-    let text = std::fs::read_to_string(common::shared().join("bench/four_dof/external_forces.mot"))
-        .expect("mot");
-    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader");
-    lines.next();
-    let header: Vec<&str> = lines.next().expect("labels").split('\t').collect();
-    let col = |n: &str| header.iter().position(|h| *h == n).expect(n);
-    let (vx, px) = (col("tip_vx"), col("tip_px"));
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split('\t')
-                .map(|x| x.trim().parse().expect("num"))
-                .collect();
+    let tip = testkit::truth_point_force("tip");
+    tip.force
+        .iter()
+        .zip(&tip.point)
+        .map(|(&force, &point)| {
             vec![AppliedLoad {
                 body,
-                force: [v[vx], v[vx + 1], v[vx + 2]],
-                point: [v[px], v[px + 1], v[px + 2]],
+                force,
+                point,
                 torque: [0.0; 3],
             }]
         })
         .collect()
 }
 
-fn flat(frames: &[common::TruthFrame]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+fn flat(frames: &[testkit::TruthFrame]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let mut q = Vec::new();
     let mut qd = Vec::new();
     let mut qdd = Vec::new();
@@ -45,8 +33,8 @@ fn flat(frames: &[common::TruthFrame]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 }
 
 fn solve(settings: &InvDynSettings) -> (natcoord::Model, invdyn::TrialDynamics) {
-    let model = common::model();
-    let frames = common::truth_natural();
+    let model = testkit::model();
+    let frames = testkit::truth_natural();
     let (q, qd, qdd) = flat(&frames);
     let loads = tip_loads(model.body_index("B4").expect("B4"));
     let r = invdyn::inverse_dynamics(&model, settings, &q, &qd, &qdd, &loads).expect("solve");
@@ -56,7 +44,7 @@ fn solve(settings: &InvDynSettings) -> (natcoord::Model, invdyn::TrialDynamics) 
 #[test]
 fn physical_formulation_matches_truth_loads_in_every_frame() {
     let (model, r) = solve(&InvDynSettings::default());
-    let (h, rows) = common::read_csv(common::shared().join("bench/four_dof/truth_loads.csv"));
+    let (h, rows) = testkit::read_bench_csv("truth_loads.csv");
     let ours = invdyn::loads_header(&model);
     assert_eq!(
         &ours[..h.len()],
@@ -146,11 +134,7 @@ fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
     // Replace the revolute J1 (ground → B1) by a free joint at the same point: on the exact
     // kinematics, its residual force must be J1's reaction force, its residual moment J1's
     // reaction moment plus the driving torque about the axis; J2–J4 are unchanged.
-    let text = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
-    )
-    .expect("model");
-    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let mut v: serde_json::Value = serde_json::from_str(&testkit::model_json()).expect("json");
     let j1 = &mut v["joints"][0];
     j1["type"] = "free".into();
     j1.as_object_mut().expect("object").remove("axis");
@@ -160,7 +144,7 @@ fn a_free_joint_reports_the_residual_force_and_moment_of_a_floating_base() {
         (39, 9),
         "5 fewer constraints, 5 more drivers"
     );
-    let frames = common::truth_natural();
+    let frames = testkit::truth_natural();
     let (q, qd, qdd) = flat(&frames);
     let loads = tip_loads(free.body_index("B4").expect("B4"));
     let s = InvDynSettings::default();
@@ -253,13 +237,13 @@ fn a_trial_solved_in_lanes_equals_the_one_frame_solver_bit_for_bit() {
     // the exact benchmark kinematics with its tip force, and the same frames with noise on
     // q, q̇, q̈ (inconsistent kinematics, as the filtered-only baseline has); 201 frames, so
     // the last batch of lanes (8 frames each) is partial
-    let model = common::model();
-    let frames = common::truth_natural();
+    let model = testkit::model();
+    let frames = testkit::truth_natural();
     let (q, qd, qdd) = flat(&frames);
     let loads = tip_loads(model.body_index("B4").expect("B4"));
     let s = InvDynSettings::default();
     let mut noisy = (q.clone(), qd.clone(), qdd.clone());
-    let mut e = common::uniform(0x2545_F491_4F6C_DD1Du64);
+    let mut e = testkit::uniform(0x2545_F491_4F6C_DD1Du64);
     for v in noisy.0.iter_mut() {
         *v += 4e-3 * e();
     }
@@ -276,9 +260,9 @@ fn a_trial_solved_in_lanes_equals_the_one_frame_solver_bit_for_bit() {
 
 #[test]
 fn bad_frames_in_a_batch_get_the_one_frame_status_and_leave_their_neighbours_unchanged() {
-    let model = common::model();
+    let model = testkit::model();
     let n = model.n_coords();
-    let frames = common::truth_natural();
+    let frames = testkit::truth_natural();
     let (mut q, mut qd, qdd) = flat(&frames[..40]);
     let mut loads = tip_loads(model.body_index("B4").expect("B4"));
     let s = InvDynSettings::default();

@@ -4,10 +4,7 @@ mod common;
 use natcoord::{Model, ModelError};
 
 fn example_text() -> String {
-    std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
-    )
-    .expect("example")
+    common::model_json()
 }
 
 fn err(text: &str) -> String {

@@ -11,7 +11,7 @@ fn example_model_has_spec_dimensions_and_header() {
     assert_eq!(m.n_constraints(), 44);
     assert_eq!(m.n_drivers(), 4);
     assert_eq!(m.markers.len(), 13);
-    let (h, _) = common::read_csv(common::shared().join("bench/four_dof/truth_natural.csv"));
+    let (h, _) = common::read_csv(&common::bench("truth_natural.csv"));
     assert_eq!(natcoord::natural_csv_header(&m), h);
 }
 
@@ -56,28 +56,10 @@ fn sparse_jacobian_equals_dense() {
     assert_eq!(dense, scattered);
 }
 
-/// Minimal reader of the benchmark's TRC (tab separated, 5 header lines, millimetres).
-fn read_trc_mm(name: &str) -> Vec<Vec<[f64; 3]>> {
-    let text =
-        std::fs::read_to_string(common::shared().join("bench/four_dof").join(name)).expect("trc");
-    text.lines()
-        .skip(5)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split('\t')
-                .skip(2)
-                .map(|x| x.trim().parse().expect("num"))
-                .collect();
-            v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
-        })
-        .collect()
-}
-
 #[test]
 fn marker_map_reproduces_markers_true_trc() {
     let m = common::model();
-    let trc = read_trc_mm("markers_true.trc");
+    let trc = common::read_trc_mm("markers_true.trc").1;
     let frames = common::truth_natural();
     let mut pos = vec![[0.0; 3]; 13];
     let mut worst = 0.0f64;
@@ -97,7 +79,7 @@ fn marker_map_reproduces_markers_true_trc() {
 fn measured_coordinates_of_true_markers_are_the_truth() {
     let m = common::model();
     let map = MarkerMap::new(&m);
-    let trc = read_trc_mm("markers_true.trc");
+    let trc = common::read_trc_mm("markers_true.trc").1;
     let frames = common::truth_natural();
     let mut q = vec![0.0; 48];
     let mut fits = vec![natcoord::BodyFit::Missing; 4];
@@ -139,11 +121,7 @@ fn estimated_parameters_from_truth_equal_the_spec() {
 fn unplaced_markers_are_estimated_from_a_trial() {
     // Leave B2_U and B3_V without coordinates: each body keeps three placed markers; the
     // estimate from the true trial must give back the SPEC positions.
-    let text = std::fs::read_to_string(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json"),
-    )
-    .expect("model");
-    let mut v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let mut v: serde_json::Value = serde_json::from_str(&common::model_json()).expect("json");
     for m in v["markers"].as_array_mut().expect("markers") {
         if m["name"] == "B2_U" || m["name"] == "B3_V" {
             m.as_object_mut().expect("object").remove("position");
@@ -152,7 +130,7 @@ fn unplaced_markers_are_estimated_from_a_trial() {
     let partial = natcoord::Model::from_json_str(&v.to_string(), "partial").expect("partial");
     assert!(partial.has_unplaced_markers());
     let full = common::model();
-    let trc = read_trc_mm("markers_true.trc");
+    let trc = common::read_trc_mm("markers_true.trc").1;
     let markers: Vec<[f64; 3]> = trc
         .iter()
         .flatten()

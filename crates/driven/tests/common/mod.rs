@@ -1,87 +1,33 @@
-//! Test helpers: the shared benchmark (`../shared` beside the checkout, or KINECON_SHARED).
+//! Test helpers: the four-DOF truth as driven's torque and force series; the shared
+//! references and their readers are testkit's.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
-// shared(), model(), the CSV reader (and the truth_natural reader) are natcoord's test helpers
-#[path = "../../../natcoord/tests/common/mod.rs"]
-mod base;
 #[allow(unused_imports)]
-pub use base::{model, shared, truth_natural, TruthFrame};
-
-pub fn bench(name: &str) -> PathBuf {
-    shared().join("bench/four_dof").join(name)
-}
-
-pub fn model_json() -> String {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/four_dof/model.json");
-    std::fs::read_to_string(p).expect("model json")
-}
-
-/// A comma-separated table of the benchmark directory with one header row.
-pub fn read_csv(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    base::read_csv(bench(name))
-}
-
-/// truth_joints.csv: (time, q, qd, qdd) per frame, 4 each.
-pub fn truth_joints() -> Vec<TruthFrame> {
-    let (h, rows) = read_csv("truth_joints.csv");
-    assert_eq!(h[1], "q1");
-    rows.into_iter()
-        .map(|r| (r[0], r[1..5].to_vec(), r[5..9].to_vec(), r[9..13].to_vec()))
-        .collect()
-}
+pub use testkit::{
+    bench, model, model_json, read_bench_csv as read_csv, shared, truth_joints, truth_natural,
+    TruthFrame,
+};
 
 /// The `Jk_tau` columns of truth_loads.csv as a torque series (model joint order).
 pub fn truth_torques(model: &natcoord::Model) -> driven::TorqueSeries {
-    let (h, rows) = read_csv("truth_loads.csv");
-    let cols: Vec<usize> = model
-        .joints
-        .iter()
-        .map(|j| {
-            h.iter()
-                .position(|c| *c == format!("{}_tau", j.name))
-                .expect("tau column")
-        })
-        .collect();
-    driven::TorqueSeries {
-        time: rows.iter().map(|r| r[0]).collect(),
-        values: rows
-            .iter()
-            .map(|r| cols.iter().map(|&c| r[c]).collect())
-            .collect(),
-    }
+    let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
+    let (time, values) = testkit::truth_torques(&names);
+    driven::TorqueSeries { time, values }
 }
 
-/// external_forces.mot read directly (tab separated after `endheader`), as the model's
-/// force series.
+/// The point forces of external_forces.mot as the model's force series.
 pub fn truth_forces(model: &natcoord::Model) -> Vec<invdyn::ExternalForceSeries> {
-    let text = std::fs::read_to_string(bench("external_forces.mot")).expect("mot");
-    let mut lines = text.lines().skip_while(|l| l.trim() != "endheader").skip(1);
-    let header: Vec<&str> = lines.next().expect("labels").split_whitespace().collect();
-    let rows: Vec<Vec<f64>> = lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.split_whitespace()
-                .map(|x| x.parse().expect("float"))
-                .collect()
-        })
-        .collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).expect("column");
     model
         .forces
         .iter()
         .map(|f| {
-            let c3 = |s: [&str; 3]| -> Vec<[f64; 3]> {
-                let idx = s.map(|x| col(&format!("{}_{x}", f.name)));
-                rows.iter().map(|r| idx.map(|i| r[i])).collect()
-            };
+            let p = testkit::truth_point_force(&f.name);
             invdyn::ExternalForceSeries {
                 name: f.name.clone(),
                 body: f.body,
-                time: rows.iter().map(|r| r[0]).collect(),
-                force: c3(["vx", "vy", "vz"]),
-                point: c3(["px", "py", "pz"]),
+                time: p.time,
+                force: p.force,
+                point: p.point,
                 torque: Vec::new(),
             }
         })

@@ -1,15 +1,9 @@
 //! Shared helpers of the integration tests.
-#![allow(dead_code)]
+#![allow(dead_code, unused_imports)]
 
 use std::path::PathBuf;
 
-/// The shared reference-data folder (`KINECON_SHARED` overrides).
-pub fn shared() -> PathBuf {
-    match std::env::var_os("KINECON_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"),
-    }
-}
+pub use testkit::{bench, shared};
 
 /// A file under `shared/data/real/`.
 pub fn real(rel: &str) -> PathBuf {

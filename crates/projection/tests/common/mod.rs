@@ -1,10 +1,8 @@
-//! Test helpers: the shared references, a deterministic normal generator, a TRC reader.
+//! Test helpers: noisy measured coordinates, null spaces, the metrics, a deterministic
+//! normal generator; the shared references and their readers are testkit's.
 #![allow(dead_code)]
 
-// shared(), model(), read_csv() and the truth reader are natcoord's test helpers
-#[path = "../../../natcoord/tests/common/mod.rs"]
-mod base;
-pub use base::{model, shared};
+pub use testkit::{model, read_trc_m};
 
 /// One frame of `truth_natural.csv`.
 pub struct TruthFrame {
@@ -16,26 +14,9 @@ pub struct TruthFrame {
 
 /// truth_natural.csv rows: time, q, q̇, q̈ (48 each).
 pub fn truth_natural() -> Vec<TruthFrame> {
-    base::truth_natural()
+    testkit::truth_natural()
         .into_iter()
         .map(|(t, q, qd, qdd)| TruthFrame { t, q, qd, qdd })
-        .collect()
-}
-
-/// The benchmark's TRC (tab separated, 5 header lines, millimetres), in metres.
-pub fn read_trc_m(name: &str) -> Vec<Vec<[f64; 3]>> {
-    let text = std::fs::read_to_string(shared().join("bench/four_dof").join(name)).expect("trc");
-    text.lines()
-        .skip(5)
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split('\t')
-                .skip(2)
-                .map(|x| x.trim().parse::<f64>().expect("num") / 1000.0)
-                .collect();
-            v.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
-        })
         .collect()
 }
 
