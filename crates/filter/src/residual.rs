@@ -86,6 +86,66 @@ pub fn residual_analysis(
     rate_hz: f64,
     opts: &ResidualOptions,
 ) -> Result<ResidualAnalysis> {
+    check_options(rate_hz, opts)?;
+    let mut trial = Trial {
+        signal,
+        rate_hz,
+        opts,
+        buf: Vec::with_capacity(signal.len()),
+    };
+    let m = opts.grid_points;
+    let (lo, hi) = opts.noise_band;
+    let f_min = opts.min_fraction * rate_hz;
+    let f_max = hi * rate_hz;
+    let cutoffs: Vec<f64> = (0..m)
+        .map(|i| f_min + (f_max - f_min) * i as f64 / (m - 1) as f64)
+        .collect();
+    let residuals: Vec<f64> = cutoffs
+        .iter()
+        .map(|&fc| trial.residual(fc))
+        .collect::<Result<_>>()?;
+    let (slope, noise_rms) = noise_line(&cutoffs, &residuals, lo * rate_hz);
+
+    // Lowest grid cutoff from which the residual stays at or below the intercept: scan down
+    // from the top of the grid until the residual exceeds the intercept.
+    let above = |r: f64| r > noise_rms;
+    let mut j = m - 1;
+    while j > 0 && !above(residuals[j - 1]) {
+        j -= 1;
+    }
+    let (cutoff_hz, clamped) = if j == 0 || above(residuals[j]) {
+        // Either residuals never exceed the intercept (cutoff: lowest trial) or the residual
+        // at the top of the grid already exceeds it (cutoff: highest trial).
+        let cutoff_hz = if j == 0 { cutoffs[0] } else { cutoffs[m - 1] };
+        (cutoff_hz, true)
+    } else {
+        // Bisection on [cutoffs[j-1] (above), cutoffs[j] (not above)].
+        let (mut a, mut b) = (cutoffs[j - 1], cutoffs[j]);
+        for _ in 0..40 {
+            let mid = 0.5 * (a + b);
+            if above(trial.residual(mid)?) {
+                a = mid;
+            } else {
+                b = mid;
+            }
+            if b - a < 1e-6 * rate_hz {
+                break;
+            }
+        }
+        (0.5 * (a + b), false)
+    };
+    Ok(ResidualAnalysis {
+        cutoffs_hz: cutoffs,
+        residuals,
+        noise_rms,
+        slope,
+        cutoff_hz,
+        clamped,
+    })
+}
+
+/// The rate and the options of [`residual_analysis`] checked.
+fn check_options(rate_hz: f64, opts: &ResidualOptions) -> Result<()> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
         return Err(FilterError::InvalidRate(rate_hz));
     }
@@ -105,39 +165,45 @@ pub fn residual_analysis(
             reason: format!("need at least 10, got {}", opts.grid_points),
         });
     }
-    let mut buf = Vec::with_capacity(signal.len());
-    let mut residual = |fc: f64| -> Result<f64> {
+    Ok(())
+}
+
+/// The trial filters of a residual analysis of `signal`.
+struct Trial<'a> {
+    signal: &'a [f64],
+    rate_hz: f64,
+    opts: &'a ResidualOptions,
+    /// The filtered signal (reused).
+    buf: Vec<f64>,
+}
+
+impl Trial<'_> {
+    /// R(fc) = √(mean (x − x̂_fc)²) with the trial filter of cutoff `fc` (Hz).
+    fn residual(&mut self, fc: f64) -> Result<f64> {
+        let (opts, rate_hz, signal) = (self.opts, self.rate_hz, self.signal);
         let design = if opts.winter_correction {
             winter_corrected_cutoff(fc, rate_hz, opts.order, 2)?
         } else {
             fc
         };
         let f = butter_lowpass(opts.order, design, rate_hz)?;
-        filtfilt_into(&f, signal, opts.padtype, opts.padlen, &mut buf)?;
+        filtfilt_into(&f, signal, opts.padtype, opts.padlen, &mut self.buf)?;
         let ss: f64 = signal
             .iter()
-            .zip(buf.iter())
+            .zip(self.buf.iter())
             .map(|(x, y)| (x - y) * (x - y))
             .sum();
         Ok((ss / signal.len() as f64).sqrt())
-    };
+    }
+}
 
-    let m = opts.grid_points;
-    let f_min = opts.min_fraction * rate_hz;
-    let f_max = hi * rate_hz;
-    let cutoffs: Vec<f64> = (0..m)
-        .map(|i| f_min + (f_max - f_min) * i as f64 / (m - 1) as f64)
-        .collect();
-    let residuals: Vec<f64> = cutoffs
-        .iter()
-        .map(|&fc| residual(fc))
-        .collect::<Result<_>>()?;
-
-    // Least-squares line over the noise band.
+/// The least-squares line R ≈ a + b·f over the noise band (cutoffs from `band_lo_hz` on):
+/// (slope b, intercept a, the noise RMS estimate).
+fn noise_line(cutoffs: &[f64], residuals: &[f64], band_lo_hz: f64) -> (f64, f64) {
     let band: Vec<(f64, f64)> = cutoffs
         .iter()
         .zip(residuals.iter())
-        .filter(|(f, _)| **f >= lo * rate_hz - 1e-12)
+        .filter(|(f, _)| **f >= band_lo_hz - 1e-12)
         .map(|(f, r)| (*f, *r))
         .collect();
     let k = band.len() as f64;
@@ -146,49 +212,7 @@ pub fn residual_analysis(
     let sff: f64 = band.iter().map(|p| (p.0 - mf) * (p.0 - mf)).sum();
     let sfr: f64 = band.iter().map(|p| (p.0 - mf) * (p.1 - mr)).sum();
     let slope = if sff > 0.0 { sfr / sff } else { 0.0 };
-    let noise_rms = mr - slope * mf;
-
-    // Lowest grid cutoff from which the residual stays at or below the intercept: scan down
-    // from the top of the grid until the residual exceeds the intercept.
-    let above = |r: f64| r > noise_rms;
-    let mut j = m - 1;
-    while j > 0 && !above(residuals[j - 1]) {
-        j -= 1;
-    }
-    if j == 0 || above(residuals[j]) {
-        // Either residuals never exceed the intercept (cutoff: lowest trial) or the residual
-        // at the top of the grid already exceeds it (cutoff: highest trial).
-        let cutoff_hz = if j == 0 { cutoffs[0] } else { cutoffs[m - 1] };
-        return Ok(ResidualAnalysis {
-            cutoffs_hz: cutoffs,
-            residuals,
-            noise_rms,
-            slope,
-            cutoff_hz,
-            clamped: true,
-        });
-    }
-    // Bisection on [cutoffs[j-1] (above), cutoffs[j] (not above)].
-    let (mut a, mut b) = (cutoffs[j - 1], cutoffs[j]);
-    for _ in 0..40 {
-        let mid = 0.5 * (a + b);
-        if above(residual(mid)?) {
-            a = mid;
-        } else {
-            b = mid;
-        }
-        if b - a < 1e-6 * rate_hz {
-            break;
-        }
-    }
-    Ok(ResidualAnalysis {
-        cutoffs_hz: cutoffs,
-        residuals,
-        noise_rms,
-        slope,
-        cutoff_hz: 0.5 * (a + b),
-        clamped: false,
-    })
+    (slope, mr - slope * mf)
 }
 
 #[cfg(test)]
