@@ -10,10 +10,12 @@
 //!    `std::panic::catch_unwind` as a last resort: c3dio 0.8 indexes slices directly and
 //!    unwraps, so a panic is turned into a [`FormatError::C3d`] instead of aborting the
 //!    caller (step 1 is designed so this should not happen);
-//! 3. the force-platform parameters are read from our own parameter walk, because c3dio
-//!    0.8 loses TYPE-4 calibration matrices and stores channel numbers in a `u8`.
+//! 3. the force-platform parameters are read from our own parameter walk
+//!    (`c3d_platforms`), because c3dio 0.8 loses TYPE-4 calibration matrices and stores
+//!    channel numbers in a `u8`.
 
 use crate::c3d_params::{parse_layout, Layout};
+use crate::c3d_platforms::platforms;
 use crate::{FormatError, MarkerTrial, Table, Units};
 use std::path::Path;
 
@@ -461,122 +463,204 @@ fn strings(
 /// Parses C3D bytes; `file` names the source in errors.
 pub fn parse(bytes: &[u8], file: &str) -> Result<C3dTrial, FormatError> {
     let l = parse_layout(bytes, file)?;
-    let e = |loc: &str, msg: String| FormatError::c3d(file, loc, msg);
+    let sizes = Sizes::of(&l, bytes.len(), file)?;
+    let points = PointLabels::of(&l, file, sizes.used)?;
+    let c3d = decode(bytes, file)?;
+    let (markers, residuals) = markers(&c3d, &l, &sizes, &points, file)?;
+    let (analog, analog_rate_hz) = analog(&c3d, &l, &sizes, markers.n_frames, file)?;
+    let (platforms, skipped, zero) = platforms(&l, file, &analog, points.units, points.factor)?;
+    let manufacturer = ["MANUFACTURER:COMPANY", "MANUFACTURER:SOFTWARE"]
+        .iter()
+        .filter_map(|k| l.byte_strings(k))
+        .flatten()
+        .map(|b| String::from_utf8_lossy(&b).into_owned())
+        .filter(|s| !s.is_empty())
+        .collect::<Vec<_>>()
+        .join(" / ");
+    Ok(C3dTrial {
+        markers,
+        descriptions: points.descriptions,
+        residuals,
+        analog_rate_hz,
+        analog,
+        platforms,
+        skipped_platforms: skipped,
+        zero,
+        samples_per_frame: sizes.spf,
+        manufacturer,
+    })
+}
 
-    // ---- sizes implied by header and parameters --------------------------------------
-    let used = l.number("POINT:USED", true).unwrap_or(0.0) as usize;
-    if used != l.n_points {
-        return Err(e(
-            "parameter POINT:USED",
-            format!("{used} points but the header says {}", l.n_points),
-        ));
-    }
-    let analog_used = l.number("ANALOG:USED", true).unwrap_or(0.0) as usize;
-    let spf = if analog_used == 0 { 0 } else { l.analog_spf };
-    if analog_used * spf != l.analog_per_frame {
-        return Err(e(
-            "parameter ANALOG:USED",
-            format!(
-                "{analog_used} channels x {spf} samples per frame but the header says {} analog values per frame",
-                l.analog_per_frame
-            ),
-        ));
-    }
-    let float = l.scale < 0.0;
-    let word = if float { 4 } else { 2 };
-    let bytes_per_frame = l.n_points * 4 * word + l.analog_per_frame * word;
-    if bytes_per_frame == 0 {
-        return Err(e("header", "no points and no analog channels".into()));
-    }
-    if l.last_frame < l.first_frame || l.first_frame == 0 {
-        return Err(e(
-            "header",
-            format!(
-                "frames {}..{} are not a valid range",
-                l.first_frame, l.last_frame
-            ),
-        ));
-    }
-    let header_frames = l.last_frame - l.first_frame + 1;
-    let frames = match l.number("POINT:FRAMES", true) {
-        Some(v) if v >= 1.0 => v as usize,
-        _ => header_frames,
-    };
-    let data_off = 512 * (l.data_start - 1);
-    let data_len = bytes.len() - data_off;
-    let need = frames.max(header_frames).checked_mul(bytes_per_frame);
-    match need {
-        Some(n) if n <= data_len => {}
-        _ => {
+/// The sizes implied by the header and the parameters, checked against each other and
+/// against the file's length.
+struct Sizes {
+    /// Points (`POINT:USED`, equal to the header's count).
+    used: usize,
+    /// Analog channels (`ANALOG:USED`) and samples per frame of each (0 without channels).
+    analog_used: usize,
+    spf: usize,
+    /// Frames (`POINT:FRAMES` where given, else the header's range).
+    frames: usize,
+}
+
+impl Sizes {
+    fn of(l: &Layout, file_len: usize, file: &str) -> Result<Sizes, FormatError> {
+        let e = |loc: &str, msg: String| FormatError::c3d(file, loc, msg);
+        let used = l.number("POINT:USED", true).unwrap_or(0.0) as usize;
+        if used != l.n_points {
             return Err(e(
-                &format!("byte offset {data_off}"),
+                "parameter POINT:USED",
+                format!("{used} points but the header says {}", l.n_points),
+            ));
+        }
+        let analog_used = l.number("ANALOG:USED", true).unwrap_or(0.0) as usize;
+        let spf = if analog_used == 0 { 0 } else { l.analog_spf };
+        if analog_used * spf != l.analog_per_frame {
+            return Err(e(
+                "parameter ANALOG:USED",
                 format!(
-                    "{} frames x {bytes_per_frame} bytes need {} bytes of data, the file has {data_len} (truncated?)",
-                    frames.max(header_frames),
-                    need.map_or("too many".to_string(), |n| n.to_string())
+                    "{analog_used} channels x {spf} samples per frame but the header says {} analog values per frame",
+                    l.analog_per_frame
                 ),
-            ))
+            ));
         }
-    }
-    if !(l.rate.is_finite() && l.rate > 0.0) {
-        return Err(e("header word 11", format!("point rate {} Hz", l.rate)));
-    }
-
-    // ---- labels, units -------------------------------------------------------------
-    let mut labels = strings(&l, "POINT", "LABELS", file, true)?;
-    if labels.len() < used {
-        return Err(e(
-            "parameter POINT:LABELS",
-            format!("{} labels for {used} points", labels.len()),
-        ));
-    }
-    labels.truncate(used);
-    for (i, lab) in labels.iter_mut().enumerate() {
-        if lab.is_empty() {
-            *lab = format!("point{}", i + 1);
+        let float = l.scale < 0.0;
+        let word = if float { 4 } else { 2 };
+        let bytes_per_frame = l.n_points * 4 * word + l.analog_per_frame * word;
+        if bytes_per_frame == 0 {
+            return Err(e("header", "no points and no analog channels".into()));
         }
+        if l.last_frame < l.first_frame || l.first_frame == 0 {
+            return Err(e(
+                "header",
+                format!(
+                    "frames {}..{} are not a valid range",
+                    l.first_frame, l.last_frame
+                ),
+            ));
+        }
+        let header_frames = l.last_frame - l.first_frame + 1;
+        let frames = match l.number("POINT:FRAMES", true) {
+            Some(v) if v >= 1.0 => v as usize,
+            _ => header_frames,
+        };
+        let data_off = 512 * (l.data_start - 1);
+        let data_len = file_len - data_off;
+        let need = frames.max(header_frames).checked_mul(bytes_per_frame);
+        match need {
+            Some(n) if n <= data_len => {}
+            _ => {
+                return Err(e(
+                    &format!("byte offset {data_off}"),
+                    format!(
+                        "{} frames x {bytes_per_frame} bytes need {} bytes of data, the file has {data_len} (truncated?)",
+                        frames.max(header_frames),
+                        need.map_or("too many".to_string(), |n| n.to_string())
+                    ),
+                ))
+            }
+        }
+        if !(l.rate.is_finite() && l.rate > 0.0) {
+            return Err(e("header word 11", format!("point rate {} Hz", l.rate)));
+        }
+        Ok(Sizes {
+            used,
+            analog_used,
+            spf,
+            frames,
+        })
     }
-    let mut descriptions = strings(&l, "POINT", "DESCRIPTIONS", file, false)?;
-    descriptions.resize(used, String::new());
-    let unit_str = strings(&l, "POINT", "UNITS", file, false)?
-        .into_iter()
-        .next()
-        .unwrap_or_default();
-    let (units, ufac) = if unit_str.is_empty() {
-        (Units::M, 1.0)
-    } else {
-        Units::parse_with_factor(&unit_str).ok_or_else(|| {
-            e(
-                "parameter POINT:UNITS",
-                format!("unknown length unit `{unit_str}`"),
-            )
-        })?
-    };
+}
 
-    // ---- c3dio: data decoding -------------------------------------------------------
+/// The points' labels (`point<i>` where empty), descriptions and length unit.
+struct PointLabels {
+    labels: Vec<String>,
+    descriptions: Vec<String>,
+    units: Units,
+    /// Factor from the file's unit to `units`.
+    factor: f64,
+}
+
+impl PointLabels {
+    fn of(l: &Layout, file: &str, used: usize) -> Result<PointLabels, FormatError> {
+        let e = |loc: &str, msg: String| FormatError::c3d(file, loc, msg);
+        let mut labels = strings(l, "POINT", "LABELS", file, true)?;
+        if labels.len() < used {
+            return Err(e(
+                "parameter POINT:LABELS",
+                format!("{} labels for {used} points", labels.len()),
+            ));
+        }
+        labels.truncate(used);
+        for (i, lab) in labels.iter_mut().enumerate() {
+            if lab.is_empty() {
+                *lab = format!("point{}", i + 1);
+            }
+        }
+        let mut descriptions = strings(l, "POINT", "DESCRIPTIONS", file, false)?;
+        descriptions.resize(used, String::new());
+        let unit_str = strings(l, "POINT", "UNITS", file, false)?
+            .into_iter()
+            .next()
+            .unwrap_or_default();
+        let (units, factor) = if unit_str.is_empty() {
+            (Units::M, 1.0)
+        } else {
+            Units::parse_with_factor(&unit_str).ok_or_else(|| {
+                e(
+                    "parameter POINT:UNITS",
+                    format!("unknown length unit `{unit_str}`"),
+                )
+            })?
+        };
+        Ok(PointLabels {
+            labels,
+            descriptions,
+            units,
+            factor,
+        })
+    }
+}
+
+/// The data section decoded by c3dio (its panics caught and reported as errors).
+fn decode(bytes: &[u8], file: &str) -> Result<c3dio::C3d, FormatError> {
+    let e = |msg: String| FormatError::c3d(file, "data", msg);
     // the parse error is boxed: it is large, and only its Debug text is used
-    let c3d = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         c3dio::C3d::from_bytes(bytes).map_err(Box::new)
     }))
-    .map_err(|_| e("data", "c3dio panicked while decoding this file".into()))?
-    .map_err(|er| e("data", format!("c3dio: {er:?}")))?;
+    .map_err(|_| e("c3dio panicked while decoding this file".into()))?
+    .map_err(|er| e(format!("c3dio: {er:?}")))
+}
+
+/// The marker trial (a point with a negative residual or a non-finite coordinate is a gap)
+/// and the residuals, frame-major.
+fn markers(
+    c3d: &c3dio::C3d,
+    l: &Layout,
+    sizes: &Sizes,
+    points: &PointLabels,
+    file: &str,
+) -> Result<(MarkerTrial, Vec<f32>), FormatError> {
+    let e = |msg: String| FormatError::c3d(file, "data", msg);
+    let (used, ufac) = (sizes.used, points.factor);
     let pts = &c3d.points;
     if pts.cols() != used && used > 0 {
-        return Err(e(
-            "data",
-            format!("c3dio decoded {} points, expected {used}", pts.cols()),
-        ));
+        return Err(e(format!(
+            "c3dio decoded {} points, expected {used}",
+            pts.cols()
+        )));
     }
     let n_frames = if used > 0 {
         pts.rows()
     } else {
-        c3d.analog.rows() / spf.max(1)
+        c3d.analog.rows() / sizes.spf.max(1)
     };
-    if n_frames != frames {
-        return Err(e(
-            "data",
-            format!("decoded {n_frames} frames, the file declares {frames}"),
-        ));
+    if n_frames != sizes.frames {
+        return Err(e(format!(
+            "decoded {n_frames} frames, the file declares {}",
+            sizes.frames
+        )));
     }
     let mut positions = Vec::with_capacity(n_frames * used);
     let mut residuals = Vec::with_capacity(n_frames * used);
@@ -597,254 +681,78 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<C3dTrial, FormatError> {
     }
     let markers = MarkerTrial {
         rate_hz: l.rate as f64,
-        units,
-        labels,
+        units: points.units,
+        labels: points.labels.clone(),
         first_frame: l.first_frame,
         n_frames,
         positions,
     };
-
-    // ---- analog --------------------------------------------------------------------
-    let mut analog = AnalogData::default();
-    let analog_rate_hz = if analog_used > 0 {
-        c3d.analog.rate as f64
-    } else {
-        0.0
-    };
-    if analog_used > 0 {
-        if c3d.analog.cols() != analog_used || c3d.analog.rows() != n_frames * spf {
-            return Err(e(
-                "data",
-                format!(
-                    "c3dio decoded {} x {} analog values, expected {} x {analog_used}",
-                    c3d.analog.rows(),
-                    c3d.analog.cols(),
-                    n_frames * spf
-                ),
-            ));
-        }
-        let expected_rate = l.rate as f64 * spf as f64;
-        if !(analog_rate_hz > 0.0) || (analog_rate_hz - expected_rate).abs() > 1e-3 * expected_rate
-        {
-            return Err(e(
-                "parameter ANALOG:RATE",
-                format!(
-                    "{analog_rate_hz} Hz, but {spf} samples per frame at {} Hz",
-                    l.rate
-                ),
-            ));
-        }
-        let mut al = strings(&l, "ANALOG", "LABELS", file, true)?;
-        al.resize(analog_used, String::new());
-        for (i, a) in al.iter_mut().enumerate() {
-            if a.is_empty() {
-                *a = format!("channel{}", i + 1);
-            }
-        }
-        let mut au = strings(&l, "ANALOG", "UNITS", file, false)?;
-        au.resize(analog_used, String::new());
-        let mut ad = strings(&l, "ANALOG", "DESCRIPTIONS", file, false)?;
-        ad.resize(analog_used, String::new());
-        let n = c3d.analog.rows();
-        let mut channels = vec![Vec::with_capacity(n); analog_used];
-        for r in 0..n {
-            for (c, ch) in channels.iter_mut().enumerate() {
-                ch.push(c3d.analog[(r, c)]);
-            }
-        }
-        analog = AnalogData {
-            rate_hz: analog_rate_hz,
-            labels: al,
-            units: au,
-            descriptions: ad,
-            channels,
-            n_samples: n,
-        };
-    }
-
-    // ---- force platforms -------------------------------------------------------------
-    let (platforms, skipped, zero) = platforms(&l, file, &analog, units, ufac)?;
-    let manufacturer = ["MANUFACTURER:COMPANY", "MANUFACTURER:SOFTWARE"]
-        .iter()
-        .filter_map(|k| l.byte_strings(k))
-        .flatten()
-        .map(|b| String::from_utf8_lossy(&b).into_owned())
-        .filter(|s| !s.is_empty())
-        .collect::<Vec<_>>()
-        .join(" / ");
-    Ok(C3dTrial {
-        markers,
-        descriptions,
-        residuals,
-        analog_rate_hz,
-        analog,
-        platforms,
-        skipped_platforms: skipped,
-        zero,
-        samples_per_frame: spf,
-        manufacturer,
-    })
+    Ok((markers, residuals))
 }
 
-type Platforms = (Vec<ForcePlatform>, Vec<(usize, i32)>, [u16; 2]);
-
-fn platforms(
+/// The analog channels of `n_frames` frames (empty without channels) and their rate, which
+/// must be the point rate times the samples per frame.
+fn analog(
+    c3d: &c3dio::C3d,
     l: &Layout,
+    sizes: &Sizes,
+    n_frames: usize,
     file: &str,
-    analog: &AnalogData,
-    units: Units,
-    ufac: f64,
-) -> Result<Platforms, FormatError> {
-    let e =
-        |p: &str, msg: String| FormatError::c3d(file, format!("parameter FORCE_PLATFORM:{p}"), msg);
-    let used = l.number("FORCE_PLATFORM:USED", true).unwrap_or(0.0) as usize;
-    let zero = l
-        .numbers("FORCE_PLATFORM:ZERO")
-        .map(|v| {
-            [
-                v.first().map_or(0, |&x| x as i64 as u16),
-                v.get(1).map_or(0, |&x| x as i64 as u16),
-            ]
-        })
-        .unwrap_or([0, 0]);
-    if used == 0 {
-        return Ok((Vec::new(), Vec::new(), zero));
+) -> Result<(AnalogData, f64), FormatError> {
+    let e = |loc: &str, msg: String| FormatError::c3d(file, loc, msg);
+    let (analog_used, spf) = (sizes.analog_used, sizes.spf);
+    if analog_used == 0 {
+        return Ok((AnalogData::default(), 0.0));
     }
-    let types = l
-        .numbers("FORCE_PLATFORM:TYPE")
-        .ok_or_else(|| e("TYPE", "missing".into()))?;
-    let corners = l
-        .numbers("FORCE_PLATFORM:CORNERS")
-        .ok_or_else(|| e("CORNERS", "missing".into()))?;
-    let origins = l
-        .numbers("FORCE_PLATFORM:ORIGIN")
-        .ok_or_else(|| e("ORIGIN", "missing".into()))?;
-    let chan_p = l
-        .get("FORCE_PLATFORM:CHANNEL")
-        .ok_or_else(|| e("CHANNEL", "missing".into()))?;
-    let chans = l.numbers("FORCE_PLATFORM:CHANNEL").unwrap_or_default();
-    let per = chan_p.dims.first().copied().unwrap_or(0);
-    if types.len() < used
-        || corners.len() < 12 * used
-        || origins.len() < 3 * used
-        || per < 6
-        || chans.len() < per * used
-    {
+    let analog_rate_hz = c3d.analog.rate as f64;
+    if c3d.analog.cols() != analog_used || c3d.analog.rows() != n_frames * spf {
         return Err(e(
-            "USED",
+            "data",
             format!(
-                "{used} platforms but TYPE has {}, CORNERS {}, ORIGIN {}, CHANNEL {} values",
-                types.len(),
-                corners.len(),
-                origins.len(),
-                chans.len()
+                "c3dio decoded {} x {} analog values, expected {} x {analog_used}",
+                c3d.analog.rows(),
+                c3d.analog.cols(),
+                n_frames * spf
             ),
         ));
     }
-    let cal = l.numbers("FORCE_PLATFORM:CAL_MATRIX");
-    let cal_dims = l
-        .get("FORCE_PLATFORM:CAL_MATRIX")
-        .map(|p| p.dims.clone())
-        .unwrap_or_default();
-    // Moment unit: from the Mx channel's ANALOG:UNITS if it names one, else force x length.
-    let length_to_m = units.to_metres() * ufac;
-    let mut out = Vec::new();
-    let mut skipped = Vec::new();
-    for k in 0..used {
-        let t = types[k] as i32;
-        if t != 2 && t != 4 {
-            skipped.push((k + 1, t));
-            continue;
-        }
-        let mut c = [[0.0; 3]; 4];
-        for (i, corner) in c.iter_mut().enumerate() {
-            for a in 0..3 {
-                corner[a] = corners[12 * k + 3 * i + a] * ufac;
-            }
-        }
-        let origin = [
-            origins[3 * k] * ufac,
-            origins[3 * k + 1] * ufac,
-            origins[3 * k + 2] * ufac,
-        ];
-        let mut channels = [0usize; 6];
-        for (j, ch) in channels.iter_mut().enumerate() {
-            let v = chans[per * k + j] as i64;
-            if v < 1 || v as usize > analog.channels.len() {
-                return Err(e(
-                    "CHANNEL",
-                    format!(
-                        "platform {}: channel {v} is not one of the {} analog channels",
-                        k + 1,
-                        analog.channels.len()
-                    ),
-                ));
-            }
-            *ch = v as usize - 1;
-        }
-        let cal_matrix = if t == 4 {
-            let stride =
-                cal_dims.first().copied().unwrap_or(0) * cal_dims.get(1).copied().unwrap_or(0);
-            match &cal {
-                Some(v) if v.is_empty() => Some(identity6()),
-                Some(v)
-                    if cal_dims.len() >= 2
-                        && cal_dims[0] >= 6
-                        && cal_dims[1] >= 6
-                        && v.len() >= stride * (k + 1) =>
-                {
-                    let mut m = [[0.0; 6]; 6];
-                    let d0 = cal_dims[0];
-                    for (i, row) in m.iter_mut().enumerate() {
-                        for (j, x) in row.iter_mut().enumerate() {
-                            // first dimension varies fastest: element (i, j) at i + d0 * j
-                            *x = v[stride * k + d0 * j + i];
-                        }
-                    }
-                    Some(m)
-                }
-                _ => {
-                    return Err(e(
-                        "CAL_MATRIX",
-                        format!(
-                            "platform {} is TYPE 4 but has no 6x6 calibration matrix",
-                            k + 1
-                        ),
-                    ))
-                }
-            }
-        } else {
-            None
-        };
-        let mu = analog
-            .units
-            .get(channels[3])
-            .map(|s| s.to_ascii_lowercase().replace([' ', '.', '*', '·'], ""))
-            .unwrap_or_default();
-        let moment_to_nm = match mu.as_str() {
-            "nmm" => 1e-3,
-            "nm" => 1.0,
-            _ => length_to_m,
-        };
-        out.push(ForcePlatform {
-            kind: t as u16,
-            corners: c,
-            origin,
-            channels,
-            cal_matrix,
-            length_to_m,
-            moment_to_nm,
-        });
+    let expected_rate = l.rate as f64 * spf as f64;
+    if !(analog_rate_hz > 0.0) || (analog_rate_hz - expected_rate).abs() > 1e-3 * expected_rate {
+        return Err(e(
+            "parameter ANALOG:RATE",
+            format!(
+                "{analog_rate_hz} Hz, but {spf} samples per frame at {} Hz",
+                l.rate
+            ),
+        ));
     }
-    Ok((out, skipped, zero))
-}
-
-fn identity6() -> [[f64; 6]; 6] {
-    let mut m = [[0.0; 6]; 6];
-    for (i, row) in m.iter_mut().enumerate() {
-        row[i] = 1.0;
+    let mut al = strings(l, "ANALOG", "LABELS", file, true)?;
+    al.resize(analog_used, String::new());
+    for (i, a) in al.iter_mut().enumerate() {
+        if a.is_empty() {
+            *a = format!("channel{}", i + 1);
+        }
     }
-    m
+    let mut au = strings(l, "ANALOG", "UNITS", file, false)?;
+    au.resize(analog_used, String::new());
+    let mut ad = strings(l, "ANALOG", "DESCRIPTIONS", file, false)?;
+    ad.resize(analog_used, String::new());
+    let n = c3d.analog.rows();
+    let mut channels = vec![Vec::with_capacity(n); analog_used];
+    for r in 0..n {
+        for (c, ch) in channels.iter_mut().enumerate() {
+            ch.push(c3d.analog[(r, c)]);
+        }
+    }
+    let analog = AnalogData {
+        rate_hz: analog_rate_hz,
+        labels: al,
+        units: au,
+        descriptions: ad,
+        channels,
+        n_samples: n,
+    };
+    Ok((analog, analog_rate_hz))
 }
 
 /// The platforms in OpenSim's external-loads convention at the analog rate, default options

@@ -72,6 +72,59 @@ fn err(file: &str, loc: impl Into<String>, msg: impl Into<String>) -> FormatErro
 
 /// Parses the header and the parameter section with explicit bounds checks.
 pub(crate) fn parse_layout(bytes: &[u8], file: &str) -> Result<Layout, FormatError> {
+    let (ps, proc_) = parameter_block(bytes, file)?;
+    let pstart = 512 * (ps - 1);
+    let w = |i: usize| proc_.u16([bytes[2 * i], bytes[2 * i + 1]]);
+    let n_points = w(1) as usize;
+    let analog_per_frame = w(2) as usize;
+    let first_frame = w(3) as usize;
+    let last_frame = w(4) as usize;
+    let scale = proc_.f32([bytes[12], bytes[13], bytes[14], bytes[15]]);
+    let data_start = w(8) as usize;
+    let analog_spf = w(9) as usize;
+    let rate = proc_.f32([bytes[20], bytes[21], bytes[22], bytes[23]]);
+    if data_start <= ps {
+        return Err(err(
+            file,
+            "header word 9",
+            format!("data section starts at block {data_start}, not after the parameters"),
+        ));
+    }
+    let pend = 512 * (data_start - 1);
+    if pend > bytes.len() {
+        return Err(err(
+            file,
+            "header word 9",
+            format!(
+                "data section should start at byte {pend} but the file has {} bytes (truncated?)",
+                bytes.len()
+            ),
+        ));
+    }
+    let section = Section {
+        sec: &bytes[pstart..pend],
+        pstart,
+        proc_,
+        file,
+    };
+    let params = section.parameters()?;
+    Ok(Layout {
+        proc_,
+        n_points,
+        analog_per_frame,
+        first_frame,
+        last_frame,
+        scale,
+        data_start,
+        analog_spf,
+        rate,
+        params,
+    })
+}
+
+/// The first checks of a C3D file: its length, the magic byte, the parameter section's
+/// block (2) and the processor type there.
+fn parameter_block(bytes: &[u8], file: &str) -> Result<(usize, Proc), FormatError> {
     if bytes.len() < 1024 {
         return Err(err(
             file,
@@ -110,134 +163,123 @@ pub(crate) fn parse_layout(bytes: &[u8], file: &str) -> Result<Layout, FormatErr
             ))
         }
     };
-    let w = |i: usize| proc_.u16([bytes[2 * i], bytes[2 * i + 1]]);
-    let n_points = w(1) as usize;
-    let analog_per_frame = w(2) as usize;
-    let first_frame = w(3) as usize;
-    let last_frame = w(4) as usize;
-    let scale = proc_.f32([bytes[12], bytes[13], bytes[14], bytes[15]]);
-    let data_start = w(8) as usize;
-    let analog_spf = w(9) as usize;
-    let rate = proc_.f32([bytes[20], bytes[21], bytes[22], bytes[23]]);
-    if data_start <= ps {
-        return Err(err(
-            file,
-            "header word 9",
-            format!("data section starts at block {data_start}, not after the parameters"),
-        ));
-    }
-    let pend = 512 * (data_start - 1);
-    if pend > bytes.len() {
-        return Err(err(
-            file,
-            "header word 9",
-            format!(
-                "data section should start at byte {pend} but the file has {} bytes (truncated?)",
-                bytes.len()
-            ),
-        ));
-    }
-    let sec = &bytes[pstart..pend];
-    let mut groups: HashMap<i8, String> = HashMap::new();
-    let mut pending: Vec<(i8, String, RawParam)> = Vec::new();
-    let mut i = 4usize;
-    let get = |a: usize, n: usize| -> Result<&[u8], FormatError> {
-        sec.get(a..a + n).ok_or_else(|| {
+    Ok((ps, proc_))
+}
+
+/// The parameter section `sec`, starting at byte `pstart` of the file.
+struct Section<'b> {
+    sec: &'b [u8],
+    pstart: usize,
+    proc_: Proc,
+    file: &'b str,
+}
+
+impl<'b> Section<'b> {
+    /// `n` bytes at offset `a` of the section, an error past its end.
+    fn get(&self, a: usize, n: usize) -> Result<&'b [u8], FormatError> {
+        self.sec.get(a..a + n).ok_or_else(|| {
             err(
-                file,
-                format!("byte offset {}", pstart + a),
+                self.file,
+                format!("byte offset {}", self.pstart + a),
                 "parameter record runs past the end of the parameter section",
             )
         })
-    };
-    let mut guard = 0usize;
-    loop {
-        guard += 1;
-        if guard > 100_000 {
-            return Err(err(file, "parameters", "too many parameter records"));
-        }
-        let Ok(h) = get(i, 2) else { break };
-        let nlen = (h[0] as i8).unsigned_abs() as usize;
-        let id = h[1] as i8;
-        if nlen == 0 || id == 0 {
-            break;
-        }
-        let name_bytes = get(i + 2, nlen)?;
-        // Names are ASCII by the standard; vendors put blanks (and worse) in them.
-        let name = String::from_utf8_lossy(name_bytes)
-            .trim()
-            .to_ascii_uppercase();
-        let off_at = i + 2 + nlen;
-        let off = proc_.u16(get(off_at, 2)?.try_into().unwrap_or([0, 0])) as usize;
-        let body = off_at + 2;
-        if id < 0 {
-            groups.insert(-id, name);
-        } else {
-            let t = get(body, 2)?;
-            let kind = t[0] as i8;
-            let elem = match kind {
-                -1 | 1 => 1usize,
-                2 => 2,
-                4 => 4,
-                _ => {
-                    return Err(err(
-                        file,
-                        format!("parameter {name} (byte offset {})", pstart + body),
-                        format!("unknown data type {kind}"),
-                    ))
-                }
-            };
-            let nd = t[1] as usize;
-            let dims: Vec<usize> = get(body + 2, nd)?.iter().map(|&d| d as usize).collect();
-            let count = dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
-            let nbytes = count
-                .and_then(|c| c.checked_mul(elem))
-                .filter(|&n| n <= sec.len());
-            let nbytes = nbytes.ok_or_else(|| {
-                err(
-                    file,
-                    format!("parameter {name}"),
-                    format!("dimensions {dims:?} exceed the parameter section"),
-                )
-            })?;
-            let data = get(body + 2 + nd, nbytes)?.to_vec();
-            pending.push((
-                id,
-                name,
-                RawParam {
-                    kind,
-                    dims,
-                    data,
-                    offset: pstart + i,
-                },
-            ));
-        }
-        if off == 0 {
-            break;
-        }
-        let next = off_at + off;
-        if next <= i {
-            break;
-        }
-        i = next;
     }
-    let mut params = HashMap::new();
-    for (gid, name, p) in pending {
-        let g = groups.get(&gid).cloned().unwrap_or_else(|| gid.to_string());
-        params.insert(format!("{g}:{name}"), p);
+
+    /// Every parameter, keyed `GROUP:NAME`: the records from offset 4 on, each pointing to
+    /// the next, until a record of zero name length or id, a zero or backward pointer, or
+    /// the end of the section.
+    fn parameters(&self) -> Result<HashMap<String, RawParam>, FormatError> {
+        let mut groups: HashMap<i8, String> = HashMap::new();
+        let mut pending: Vec<(i8, String, RawParam)> = Vec::new();
+        let mut i = 4usize;
+        let mut guard = 0usize;
+        loop {
+            guard += 1;
+            if guard > 100_000 {
+                return Err(err(self.file, "parameters", "too many parameter records"));
+            }
+            let Ok(h) = self.get(i, 2) else { break };
+            let nlen = (h[0] as i8).unsigned_abs() as usize;
+            let id = h[1] as i8;
+            if nlen == 0 || id == 0 {
+                break;
+            }
+            let name_bytes = self.get(i + 2, nlen)?;
+            // Names are ASCII by the standard; vendors put blanks (and worse) in them.
+            let name = String::from_utf8_lossy(name_bytes)
+                .trim()
+                .to_ascii_uppercase();
+            let off_at = i + 2 + nlen;
+            let off = self
+                .proc_
+                .u16(self.get(off_at, 2)?.try_into().unwrap_or([0, 0]))
+                as usize;
+            if id < 0 {
+                groups.insert(-id, name);
+            } else {
+                let p = self.parameter(i, off_at + 2, &name)?;
+                pending.push((id, name, p));
+            }
+            if off == 0 {
+                break;
+            }
+            let next = off_at + off;
+            if next <= i {
+                break;
+            }
+            i = next;
+        }
+        let mut params = HashMap::new();
+        for (gid, name, p) in pending {
+            let g = groups.get(&gid).cloned().unwrap_or_else(|| gid.to_string());
+            params.insert(format!("{g}:{name}"), p);
+        }
+        Ok(params)
     }
-    Ok(Layout {
-        proc_,
-        n_points,
-        analog_per_frame,
-        first_frame,
-        last_frame,
-        scale,
-        data_start,
-        analog_spf,
-        rate,
-        params,
-    })
+
+    /// The parameter `name` of the record at offset `i` whose body (type, dimensions, data)
+    /// starts at offset `body`.
+    fn parameter(&self, i: usize, body: usize, name: &str) -> Result<RawParam, FormatError> {
+        let t = self.get(body, 2)?;
+        let kind = t[0] as i8;
+        let elem = match kind {
+            -1 | 1 => 1usize,
+            2 => 2,
+            4 => 4,
+            _ => {
+                return Err(err(
+                    self.file,
+                    format!("parameter {name} (byte offset {})", self.pstart + body),
+                    format!("unknown data type {kind}"),
+                ))
+            }
+        };
+        let nd = t[1] as usize;
+        let dims: Vec<usize> = self
+            .get(body + 2, nd)?
+            .iter()
+            .map(|&d| d as usize)
+            .collect();
+        let count = dims.iter().try_fold(1usize, |a, &d| a.checked_mul(d));
+        let nbytes = count
+            .and_then(|c| c.checked_mul(elem))
+            .filter(|&n| n <= self.sec.len());
+        let nbytes = nbytes.ok_or_else(|| {
+            err(
+                self.file,
+                format!("parameter {name}"),
+                format!("dimensions {dims:?} exceed the parameter section"),
+            )
+        })?;
+        let data = self.get(body + 2 + nd, nbytes)?.to_vec();
+        Ok(RawParam {
+            kind,
+            dims,
+            data,
+            offset: self.pstart + i,
+        })
+    }
 }
 
 impl Layout {

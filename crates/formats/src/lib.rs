@@ -61,6 +61,7 @@ mod atomic;
 pub mod blocks;
 pub mod c3d;
 mod c3d_params;
+mod c3d_platforms;
 pub mod csv;
 mod error;
 mod fields;

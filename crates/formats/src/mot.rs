@@ -73,62 +73,14 @@ pub fn parse(text: &str, source: &str) -> Result<Table, FormatError> {
                 "no `endheader` line: not an OpenSim MOT/STO file",
             )
         })?;
-    let mut header = Vec::new();
-    let mut in_degrees = None;
-    let mut n_rows_decl: Option<(usize, usize)> = None;
-    let mut n_cols_decl: Option<(usize, usize)> = None;
-    for (i, raw) in lines[..end].iter().enumerate() {
-        let line = raw.trim();
-        if line.is_empty() {
-            continue;
-        }
-        match line.split_once('=') {
-            Some((k, v)) => {
-                let (k, v) = (k.trim(), v.trim());
-                let count = || -> Result<usize, FormatError> {
-                    v.parse::<usize>().map_err(|_| {
-                        FormatError::text_col(source, i + 1, k, format!("`{v}` is not a count"))
-                    })
-                };
-                if k.eq_ignore_ascii_case("inDegrees") {
-                    in_degrees = Some(parse_bool(v).ok_or_else(|| {
-                        FormatError::text_col(
-                            source,
-                            i + 1,
-                            "inDegrees",
-                            format!("`{v}` is not yes/no"),
-                        )
-                    })?);
-                } else if k.eq_ignore_ascii_case("nRows") || k.eq_ignore_ascii_case("datarows") {
-                    n_rows_decl = Some((count()?, i + 1));
-                } else if k.eq_ignore_ascii_case("nColumns")
-                    || k.eq_ignore_ascii_case("datacolumns")
-                {
-                    n_cols_decl = Some((count()?, i + 1));
-                } else {
-                    header.push((k.to_string(), v.to_string()));
-                }
-            }
-            None if i == 0 => {} // the name line
-            None => header.push((String::new(), line.to_string())),
-        }
-    }
+    let head = Header::parse(&lines[..end], source)?;
     // Column labels: the first non-blank line after endheader.
     let mut idx = end + 1;
     while idx < lines.len() && lines[idx].trim().is_empty() {
         idx += 1;
     }
-    let label_line = lines
-        .get(idx)
-        .ok_or_else(|| FormatError::text(source, idx + 1, "file ends before the column labels"))?;
-    let labels: Vec<String> = split_row(label_line)
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    if labels.is_empty() || labels.iter().any(|l| l.is_empty()) {
-        return Err(FormatError::text(source, idx + 1, "empty column label"));
-    }
-    if let Some((nc, line)) = n_cols_decl {
+    let labels = column_labels(lines.get(idx).copied(), idx + 1, source)?;
+    if let Some((nc, line)) = head.n_cols_decl {
         if nc != labels.len() {
             return Err(FormatError::text(
                 source,
@@ -137,10 +89,117 @@ pub fn parse(text: &str, source: &str) -> Result<Table, FormatError> {
             ));
         }
     }
-    let rows_hint = lines.len().saturating_sub(idx + 1);
+    let columns = data_columns(&lines, idx + 1, &labels, source)?;
+    if let Some((nr, line)) = head.n_rows_decl {
+        if nr != columns[0].len() {
+            return Err(FormatError::text(
+                source,
+                line,
+                format!(
+                    "nRows = {nr} but {} data rows (truncated file?)",
+                    columns[0].len()
+                ),
+            ));
+        }
+    }
+    Ok(Table {
+        labels,
+        columns,
+        header: head.header,
+        in_degrees: head.in_degrees,
+    })
+}
+
+/// What the lines before `endheader` say.
+struct Header {
+    /// Free `key=value` pairs and text lines (empty key), in order.
+    header: Vec<(String, String)>,
+    in_degrees: Option<bool>,
+    /// Declared `nRows` and `nColumns` with their line numbers.
+    n_rows_decl: Option<(usize, usize)>,
+    n_cols_decl: Option<(usize, usize)>,
+}
+
+impl Header {
+    fn parse(lines: &[&str], source: &str) -> Result<Header, FormatError> {
+        let mut h = Header {
+            header: Vec::new(),
+            in_degrees: None,
+            n_rows_decl: None,
+            n_cols_decl: None,
+        };
+        for (i, raw) in lines.iter().enumerate() {
+            let line = raw.trim();
+            if line.is_empty() {
+                continue;
+            }
+            match line.split_once('=') {
+                Some((k, v)) => h.key_value(k.trim(), v.trim(), i + 1, source)?,
+                None if i == 0 => {} // the name line
+                None => h.header.push((String::new(), line.to_string())),
+            }
+        }
+        Ok(h)
+    }
+
+    /// The header line `lineno`, `k=v`.
+    fn key_value(
+        &mut self,
+        k: &str,
+        v: &str,
+        lineno: usize,
+        source: &str,
+    ) -> Result<(), FormatError> {
+        let count = || -> Result<usize, FormatError> {
+            v.parse::<usize>().map_err(|_| {
+                FormatError::text_col(source, lineno, k, format!("`{v}` is not a count"))
+            })
+        };
+        if k.eq_ignore_ascii_case("inDegrees") {
+            self.in_degrees = Some(parse_bool(v).ok_or_else(|| {
+                FormatError::text_col(source, lineno, "inDegrees", format!("`{v}` is not yes/no"))
+            })?);
+        } else if k.eq_ignore_ascii_case("nRows") || k.eq_ignore_ascii_case("datarows") {
+            self.n_rows_decl = Some((count()?, lineno));
+        } else if k.eq_ignore_ascii_case("nColumns") || k.eq_ignore_ascii_case("datacolumns") {
+            self.n_cols_decl = Some((count()?, lineno));
+        } else {
+            self.header.push((k.to_string(), v.to_string()));
+        }
+        Ok(())
+    }
+}
+
+/// The column labels of line `lineno` (`None`: the file ends before it).
+fn column_labels(
+    label_line: Option<&str>,
+    lineno: usize,
+    source: &str,
+) -> Result<Vec<String>, FormatError> {
+    let label_line = label_line
+        .ok_or_else(|| FormatError::text(source, lineno, "file ends before the column labels"))?;
+    let labels: Vec<String> = split_row(label_line)
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    if labels.is_empty() || labels.iter().any(|l| l.is_empty()) {
+        return Err(FormatError::text(source, lineno, "empty column label"));
+    }
+    Ok(labels)
+}
+
+/// The data rows from line index `first` on (blank lines skipped), one column a label; an
+/// empty field is NaN.
+fn data_columns(
+    lines: &[&str],
+    first: usize,
+    labels: &[String],
+    source: &str,
+) -> Result<Vec<Vec<f64>>, FormatError> {
+    let rows_hint = lines.len().saturating_sub(first);
     let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); labels.len()];
     let mut buf = Vec::with_capacity(labels.len() + 2);
-    for (i, line) in lines.iter().enumerate().skip(idx + 1) {
+    for (i, line) in lines.iter().enumerate().skip(first) {
         if line.trim().is_empty() {
             continue;
         }
@@ -169,24 +228,7 @@ pub fn parse(text: &str, source: &str) -> Result<Table, FormatError> {
             columns[c].push(v);
         }
     }
-    if let Some((nr, line)) = n_rows_decl {
-        if nr != columns[0].len() {
-            return Err(FormatError::text(
-                source,
-                line,
-                format!(
-                    "nRows = {nr} but {} data rows (truncated file?)",
-                    columns[0].len()
-                ),
-            ));
-        }
-    }
-    Ok(Table {
-        labels,
-        columns,
-        header,
-        in_degrees,
-    })
+    Ok(columns)
 }
 
 /// Writes `table` as an OpenSim MOT/STO file (atomically). The first line is the file name;

@@ -39,73 +39,177 @@ fn split_fields(line: &str) -> Vec<&str> {
 }
 
 /// Parses TRC text; `source` names it in errors.
-pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError> {
-    let lines: Vec<&'t str> = text.lines().collect();
-    let need = |i: usize, what: &str| -> Result<&str, FormatError> {
-        lines.get(i).copied().ok_or_else(|| {
-            FormatError::text(source, i + 1, format!("file ends before the {what} line"))
-        })
+pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let header = Header::parse(&lines, source)?;
+    let n_frames = header.n_frames;
+    // Data rows: everything after line 5 that is not blank, parsed in parallel (blocks of
+    // rows); the errors are then taken in line order, as a serial reader would meet them.
+    let data: Vec<(usize, &str)> = lines
+        .iter()
+        .enumerate()
+        .skip(5)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| (i + 1, *l))
+        .collect();
+    // rows beyond NumFrames are an error at the first of them (after the rows before it)
+    let considered = &data[..data.len().min(n_frames)];
+    let rows = Rows {
+        source,
+        header: &header,
     };
-    let l1 = need(0, "PathFileType")?;
-    if !l1.trim_start().starts_with("PathFileType") {
+    let (mut positions, blocks) = rows.parse_blocks(considered);
+    let first_frame = rows.check_in_order(blocks, considered)?;
+    positions.truncate(considered.len() * header.n_markers);
+    if let Some(&(lineno, _)) = data.get(n_frames) {
         return Err(FormatError::text(
             source,
-            1,
-            "not a TRC file: the first line does not start with PathFileType",
+            lineno,
+            format!("more data rows than NumFrames = {n_frames}"),
         ));
     }
-    let keys = split_fields(need(1, "header keys")?);
-    let vals = split_fields(need(2, "header values")?);
-    let get = |key: &str| -> Option<&str> {
-        keys.iter()
+    if considered.len() != n_frames {
+        return Err(FormatError::text(
+            source,
+            lines.len().max(1),
+            format!(
+                "{} data rows but NumFrames = {n_frames} (truncated file?)",
+                considered.len()
+            ),
+        ));
+    }
+    Ok(MarkerTrial {
+        rate_hz: header.rate_hz,
+        units: header.units,
+        labels: header.labels,
+        first_frame: first_frame.unwrap_or(1),
+        n_frames,
+        positions,
+    })
+}
+
+/// What the five header lines of a TRC file say.
+struct Header {
+    rate_hz: f64,
+    n_frames: usize,
+    n_markers: usize,
+    units: Units,
+    /// Factor from the file's length unit to `units` (10 for cm to mm, else 1).
+    factor: f64,
+    labels: Vec<String>,
+}
+
+impl Header {
+    /// Lines 1–5: `PathFileType`, the header keys and values, `Frame#`/`Time`/marker names,
+    /// the axis line.
+    fn parse(lines: &[&str], source: &str) -> Result<Header, FormatError> {
+        let need = |i: usize, what: &str| -> Result<&str, FormatError> {
+            lines.get(i).copied().ok_or_else(|| {
+                FormatError::text(source, i + 1, format!("file ends before the {what} line"))
+            })
+        };
+        let l1 = need(0, "PathFileType")?;
+        if !l1.trim_start().starts_with("PathFileType") {
+            return Err(FormatError::text(
+                source,
+                1,
+                "not a TRC file: the first line does not start with PathFileType",
+            ));
+        }
+        let keys = split_fields(need(1, "header keys")?);
+        let vals = split_fields(need(2, "header values")?);
+        let values = HeaderValues {
+            keys: &keys,
+            vals: &vals,
+            source,
+        };
+        let rate_hz = values.number("DataRate")?;
+        if rate_hz <= 0.0 {
+            return Err(FormatError::text_col(
+                source,
+                3,
+                "DataRate",
+                format!("rate {rate_hz} is not positive"),
+            ));
+        }
+        let n_frames = values.count("NumFrames")?;
+        let n_markers = values.count("NumMarkers")?;
+        let (units, factor) = values.units()?;
+        let labels = marker_labels(need(3, "Frame#/Time/marker names")?, source, n_markers)?;
+        need(4, "X1 Y1 Z1")?;
+        Ok(Header {
+            rate_hz,
+            n_frames,
+            n_markers,
+            units,
+            factor,
+            labels,
+        })
+    }
+}
+
+/// The header keys (line 2) and their values (line 3).
+struct HeaderValues<'h> {
+    keys: &'h [&'h str],
+    vals: &'h [&'h str],
+    source: &'h str,
+}
+
+impl HeaderValues<'_> {
+    /// The non-empty value of `key` (case-insensitive).
+    fn get(&self, key: &str) -> Option<&str> {
+        self.keys
+            .iter()
             .position(|k| k.eq_ignore_ascii_case(key))
-            .and_then(|i| vals.get(i).copied())
+            .and_then(|i| self.vals.get(i).copied())
             .filter(|v| !v.is_empty())
-    };
-    let num = |key: &str| -> Result<f64, FormatError> {
-        let v = get(key).ok_or_else(|| {
+    }
+
+    /// The finite number of `key`.
+    fn number(&self, key: &str) -> Result<f64, FormatError> {
+        let source = self.source;
+        let v = self.get(key).ok_or_else(|| {
             FormatError::text_col(source, 3, key, "missing header value".to_string())
         })?;
         v.parse::<f64>()
             .ok()
             .filter(|x| x.is_finite())
             .ok_or_else(|| FormatError::text_col(source, 3, key, format!("`{v}` is not a number")))
-    };
-    let rate_hz = num("DataRate")?;
-    if rate_hz <= 0.0 {
-        return Err(FormatError::text_col(
-            source,
-            3,
-            "DataRate",
-            format!("rate {rate_hz} is not positive"),
-        ));
     }
-    let count = |key: &str| -> Result<usize, FormatError> {
-        let v = num(key)?;
+
+    /// The count of `key` (a whole number from 0 to 10⁹).
+    fn count(&self, key: &str) -> Result<usize, FormatError> {
+        let v = self.number(key)?;
         if v < 0.0 || v.fract() != 0.0 || v > 1e9 {
             return Err(FormatError::text_col(
-                source,
+                self.source,
                 3,
                 key,
                 format!("`{v}` is not a count"),
             ));
         }
         Ok(v as usize)
-    };
-    let n_frames = count("NumFrames")?;
-    let n_markers = count("NumMarkers")?;
-    let units_str = get("Units")
-        .ok_or_else(|| FormatError::text_col(source, 3, "Units", "missing header value"))?;
-    let (units, factor) = Units::parse_with_factor(units_str).ok_or_else(|| {
-        FormatError::text_col(
-            source,
-            3,
-            "Units",
-            format!("unknown length unit `{units_str}` (mm, cm or m expected)"),
-        )
-    })?;
+    }
 
-    let l4 = need(3, "Frame#/Time/marker names")?;
+    /// `Units` and the factor to the unit kept.
+    fn units(&self) -> Result<(Units, f64), FormatError> {
+        let source = self.source;
+        let units_str = self
+            .get("Units")
+            .ok_or_else(|| FormatError::text_col(source, 3, "Units", "missing header value"))?;
+        Units::parse_with_factor(units_str).ok_or_else(|| {
+            FormatError::text_col(
+                source,
+                3,
+                "Units",
+                format!("unknown length unit `{units_str}` (mm, cm or m expected)"),
+            )
+        })
+    }
+}
+
+/// The marker names of line 4 (after `Frame#` and `Time`), `n_markers` of them.
+fn marker_labels(l4: &str, source: &str, n_markers: usize) -> Result<Vec<String>, FormatError> {
     let f4 = split_fields(l4);
     if f4.len() < 2 || !f4[0].eq_ignore_ascii_case("Frame#") || !f4[1].eq_ignore_ascii_case("Time")
     {
@@ -127,41 +231,116 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
             format!("{} marker names but NumMarkers = {n_markers}", labels.len()),
         ));
     }
-    need(4, "X1 Y1 Z1")?;
+    Ok(labels)
+}
 
-    // Data rows: everything after line 5 that is not blank, parsed in parallel (blocks of
-    // rows); the errors are then taken in line order, as a serial reader would meet them.
-    let data: Vec<(usize, &str)> = lines
-        .iter()
-        .enumerate()
-        .skip(5)
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| (i + 1, *l))
-        .collect();
-    let parse_row = |lineno: usize,
-                     line: &'t str,
-                     fields: &mut Vec<&'t str>,
-                     out: &mut Vec<[f64; 3]>|
-     -> RowResult {
+/// Rows parsed per parallel task.
+const ROWS_PER_TASK: usize = 128;
+
+/// The reader of the data rows of a file with this header.
+struct Rows<'h> {
+    source: &'h str,
+    header: &'h Header,
+}
+
+impl Rows<'_> {
+    /// Every row of `considered` ((line number, line) pairs), in parallel blocks of
+    /// [`ROWS_PER_TASK`]: the positions (one slot a row without markers, so that every block
+    /// of rows has its chunk) and each row's result.
+    fn parse_blocks(&self, considered: &[(usize, &str)]) -> (Vec<[f64; 3]>, Vec<Vec<RowResult>>) {
+        let n_markers = self.header.n_markers;
+        // each task writes its rows' positions in place (the zeroed buffer's pages are first
+        // touched by the tasks, in parallel; a row with an error may leave its slots partly
+        // written, and the whole trial is then an error)
+        let per_row = n_markers.max(1);
+        let mut positions: Vec<[f64; 3]> = vec![[0.0; 3]; considered.len() * per_row];
+        let blocks: Vec<Vec<RowResult>> = considered
+            .par_chunks(ROWS_PER_TASK)
+            .zip(positions.par_chunks_mut(ROWS_PER_TASK * per_row))
+            .map(|(rows, slots)| {
+                let mut pos = Vec::with_capacity(n_markers);
+                let mut fields = Vec::with_capacity(2 + 3 * n_markers);
+                rows.iter()
+                    .enumerate()
+                    .map(|(r, &(lineno, line))| {
+                        pos.clear();
+                        let res = self.parse_row(lineno, line, &mut fields, &mut pos);
+                        let at = r * per_row;
+                        let k = pos.len().min(n_markers);
+                        slots[at..at + k].copy_from_slice(&pos[..k]);
+                        res
+                    })
+                    .collect()
+            })
+            .collect();
+        (positions, blocks)
+    }
+
+    /// The rows' errors in line order, as a serial reader meets them (a jump of the frame
+    /// numbers before an error found later in the same row); the first frame number.
+    fn check_in_order(
+        &self,
+        blocks: Vec<Vec<RowResult>>,
+        considered: &[(usize, &str)],
+    ) -> Result<Option<usize>, FormatError> {
+        let mut first_frame = None;
+        let mut prev_frame: Option<usize> = None;
+        for (res, rows) in blocks.into_iter().zip(considered.chunks(ROWS_PER_TASK)) {
+            for (r, &(lineno, _)) in res.into_iter().zip(rows) {
+                let frame = match r {
+                    RowResult::Early(e) => return Err(e),
+                    RowResult::Ok(f) | RowResult::Late(f, _) => f,
+                };
+                if let Some(p) = prev_frame {
+                    if frame != p + 1 {
+                        return Err(FormatError::text_col(
+                            self.source,
+                            lineno,
+                            "Frame#",
+                            format!("frame numbers jump from {p} to {frame}"),
+                        ));
+                    }
+                } else {
+                    first_frame = Some(frame);
+                }
+                prev_frame = Some(frame);
+                if let RowResult::Late(_, e) = r {
+                    return Err(e);
+                }
+            }
+        }
+        Ok(first_frame)
+    }
+
+    /// One data row (line `lineno`): its fields split into `fields`, its markers' positions
+    /// pushed onto `out`.
+    fn parse_row<'t>(
+        &self,
+        lineno: usize,
+        line: &'t str,
+        fields: &mut Vec<&'t str>,
+        out: &mut Vec<[f64; 3]>,
+    ) -> RowResult {
+        let (source, n_markers) = (self.source, self.header.n_markers);
         crate::fields::split_tabs_trimmed(line.trim_end_matches('\r'), fields);
         if fields.len() == 1 {
             fields.clear();
             fields.extend(line.split_whitespace());
         }
         let fields = &fields[..];
-        if fields.len() > 2 + 3 * n_markers {
-            // Allow trailing empty fields only.
-            if fields[2 + 3 * n_markers..].iter().any(|f| !f.is_empty()) {
-                return RowResult::Early(FormatError::text(
-                    source,
-                    lineno,
-                    format!(
-                        "{} fields, expected {} (Frame#, Time, 3 x {n_markers} markers)",
-                        fields.len(),
-                        2 + 3 * n_markers
-                    ),
-                ));
-            }
+        // Allow trailing empty fields only.
+        if fields.len() > 2 + 3 * n_markers
+            && fields[2 + 3 * n_markers..].iter().any(|f| !f.is_empty())
+        {
+            return RowResult::Early(FormatError::text(
+                source,
+                lineno,
+                format!(
+                    "{} fields, expected {} (Frame#, Time, 3 x {n_markers} markers)",
+                    fields.len(),
+                    2 + 3 * n_markers
+                ),
+            ));
         }
         let fr = fields[0];
         let Some(frame) = crate::number::parse_f64(fr)
@@ -182,123 +361,54 @@ pub fn parse<'t>(text: &'t str, source: &str) -> Result<MarkerTrial, FormatError
                 FormatError::text_col(source, lineno, "Time", "missing"),
             );
         }
-        for (m, label) in labels.iter().enumerate() {
-            let mut p = [f64::NAN; 3];
-            for (c, axis) in ["X", "Y", "Z"].iter().enumerate() {
-                let f = fields.get(2 + 3 * m + c).copied().unwrap_or("");
-                if f.is_empty() {
-                    continue;
-                }
-                let Ok(v) = crate::number::parse_f64(f) else {
-                    return RowResult::Late(
-                        frame,
-                        FormatError::text_col(
-                            source,
-                            lineno,
-                            format!("{label} {axis}"),
-                            format!("`{f}` is not a number"),
-                        ),
-                    );
-                };
-                if v.is_infinite() {
-                    return RowResult::Late(
-                        frame,
-                        FormatError::text_col(
-                            source,
-                            lineno,
-                            format!("{label} {axis}"),
-                            "infinite coordinate",
-                        ),
-                    );
-                }
-                p[c] = v * factor;
+        for (m, label) in self.header.labels.iter().enumerate() {
+            match self.marker(lineno, fields, m, label) {
+                Ok(p) => out.push(p),
+                Err(e) => return RowResult::Late(frame, e),
             }
-            // A marker is either present or not: a partly empty triplet is a gap.
-            if p.iter().any(|v| v.is_nan()) {
-                p = [f64::NAN; 3];
-            }
-            out.push(p);
         }
         RowResult::Ok(frame)
-    };
-    // rows beyond NumFrames are an error at the first of them (after the rows before it)
-    let considered = &data[..data.len().min(n_frames)];
-    const ROWS_PER_TASK: usize = 128;
-    // each task writes its rows' positions in place (the zeroed buffer's pages are first
-    // touched by the tasks, in parallel; a row with an error may leave its slots partly
-    // written, and the whole trial is then an error)
-    // (one slot a row without markers, so that every block of rows has its chunk)
-    let per_row = n_markers.max(1);
-    let mut positions: Vec<[f64; 3]> = vec![[0.0; 3]; considered.len() * per_row];
-    let blocks: Vec<Vec<RowResult>> = considered
-        .par_chunks(ROWS_PER_TASK)
-        .zip(positions.par_chunks_mut(ROWS_PER_TASK * per_row))
-        .map(|(rows, slots)| {
-            let mut pos = Vec::with_capacity(n_markers);
-            let mut fields = Vec::with_capacity(2 + 3 * n_markers);
-            rows.iter()
-                .enumerate()
-                .map(|(r, &(lineno, line))| {
-                    pos.clear();
-                    let res = parse_row(lineno, line, &mut fields, &mut pos);
-                    let at = r * per_row;
-                    let k = pos.len().min(n_markers);
-                    slots[at..at + k].copy_from_slice(&pos[..k]);
-                    res
-                })
-                .collect()
-        })
-        .collect();
-    let mut first_frame = None;
-    let mut prev_frame: Option<usize> = None;
-    for (res, rows) in blocks.into_iter().zip(considered.chunks(ROWS_PER_TASK)) {
-        for (r, &(lineno, _)) in res.into_iter().zip(rows) {
-            let frame = match r {
-                RowResult::Early(e) => return Err(e),
-                RowResult::Ok(f) | RowResult::Late(f, _) => f,
+    }
+
+    /// Marker m's position from its three fields (a gap if any is empty).
+    fn marker(
+        &self,
+        lineno: usize,
+        fields: &[&str],
+        m: usize,
+        label: &str,
+    ) -> Result<[f64; 3], FormatError> {
+        let mut p = [f64::NAN; 3];
+        for (c, axis) in ["X", "Y", "Z"].iter().enumerate() {
+            let f = fields.get(2 + 3 * m + c).copied().unwrap_or("");
+            if f.is_empty() {
+                continue;
+            }
+            let col = || format!("{label} {axis}");
+            let Ok(v) = crate::number::parse_f64(f) else {
+                return Err(FormatError::text_col(
+                    self.source,
+                    lineno,
+                    col(),
+                    format!("`{f}` is not a number"),
+                ));
             };
-            if let Some(p) = prev_frame {
-                if frame != p + 1 {
-                    return Err(FormatError::text_col(
-                        source,
-                        lineno,
-                        "Frame#",
-                        format!("frame numbers jump from {p} to {frame}"),
-                    ));
-                }
-            } else {
-                first_frame = Some(frame);
+            if v.is_infinite() {
+                return Err(FormatError::text_col(
+                    self.source,
+                    lineno,
+                    col(),
+                    "infinite coordinate",
+                ));
             }
-            prev_frame = Some(frame);
-            if let RowResult::Late(_, e) = r {
-                return Err(e);
-            }
+            p[c] = v * self.header.factor;
         }
+        // A marker is either present or not: a partly empty triplet is a gap.
+        if p.iter().any(|v| v.is_nan()) {
+            p = [f64::NAN; 3];
+        }
+        Ok(p)
     }
-    positions.truncate(considered.len() * n_markers);
-    if let Some(&(lineno, _)) = data.get(n_frames) {
-        return Err(FormatError::text(
-            source,
-            lineno,
-            format!("more data rows than NumFrames = {n_frames}"),
-        ));
-    }
-    let rows = considered.len();
-    if rows != n_frames {
-        return Err(FormatError::text(
-            source,
-            lines.len().max(1),
-            format!("{rows} data rows but NumFrames = {n_frames} (truncated file?)"),
-        ));
-    }
-    Ok(MarkerTrial {
-        rate_hz,
-        units,
-        labels,
-        first_frame: first_frame.unwrap_or(1),
-        n_frames,
-        positions,
-    })
 }
 
 /// What parsing one data row found: its frame number, or an error met before the frame
