@@ -1,4 +1,4 @@
-//! A whole trial through the pipeline (`cli::process_trial`, the library side of
+//! A whole trial through the pipeline (`pipeline::process`, the method behind
 //! `kinecon process`): 10,000 frames (100 s at 100 Hz) of the four-DOF mechanism with
 //! σ = 3 mm marker noise and the tip force, default settings (IK projection in the markers
 //! metric, smoothing spline, final position + rate projection, inverse dynamics of the
@@ -7,8 +7,8 @@
 //!
 //! Run: `cargo bench -p kinecon-benches --bench process`
 
-use cli::pipeline::{process_trial, ProcessSettings};
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use pipeline::{process, ProcessSettings};
 use projection::MetricKind;
 
 const SECONDS: f64 = 99.99; // 10,000 frames at 100 Hz
@@ -38,12 +38,10 @@ fn bench(c: &mut Criterion) {
         ),
     ] {
         g.bench_function(format!("{name}_serial"), |b| {
-            b.iter(|| {
-                serial.install(|| black_box(process_trial(&model, &input, &settings).expect("ok")))
-            })
+            b.iter(|| serial.install(|| black_box(process(&model, &input, &settings).expect("ok"))))
         });
         g.bench_function(format!("{name}_parallel"), |b| {
-            b.iter(|| black_box(process_trial(&model, &input, &settings).expect("ok")))
+            b.iter(|| black_box(process(&model, &input, &settings).expect("ok")))
         });
     }
     g.finish();

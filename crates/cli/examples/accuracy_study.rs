@@ -9,8 +9,8 @@
 //! joints of the RMS of |F − F_true| (N); interior = first and last 0.1 s left out.
 
 use cli::accuracy::{compare, input_from_reference, Comparison, ErrorSet, Truth};
-use cli::pipeline::{process_trial, ParameterSource, ProcessSettings, Sequence, Smoother};
 use filter::{Cutoff, FilterSettings, SplineSettings};
+use pipeline::{process, ParameterSource, ProcessSettings, Sequence, Smoother};
 use projection::MetricKind;
 
 fn spline(order: usize, factor: f64) -> Smoother {
@@ -278,7 +278,7 @@ fn ablation() {
                     let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                     let input = input_from_reference(&r, &noisy, rate);
                     for (vi, (_, s)) in vars.iter().enumerate() {
-                        let o = process_trial(&model, &input, s).expect("process");
+                        let o = process(&model, &input, s).expect("process");
                         let c = compare(&model, &o, &truth, 0.1);
                         total[vi].add(&c);
                         by_noise[ni][vi].add(&c);
@@ -321,7 +321,7 @@ fn public() {
     let truth = Truth::read(&dir, &model).expect("truth");
     println!("The shared public case (markers_noisy_3mm.trc, σ = 3 mm, 100 Hz):\n\n{HEADER}");
     for (name, s) in selected() {
-        let o = process_trial(&model, &input, &s).expect("process");
+        let o = process(&model, &input, &s).expect("process");
         let mut a = Acc::default();
         a.add(&compare(&model, &o, &truth, 0.1));
         println!("{}", a.row(&name));
@@ -360,7 +360,7 @@ fn metrics() {
                 for seed in 1..=4u64 {
                     let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                     let input = input_from_reference(&r, &noisy, 100.0);
-                    let o = process_trial(&model, &input, &s).expect("process");
+                    let o = process(&model, &input, &s).expect("process");
                     let c = compare(&model, &o, &truth, 0.1);
                     for (i, (f, k)) in [
                         (&c.filtered_interior, &c.corrected_interior),
@@ -422,7 +422,7 @@ fn ends() {
             for seed in 1..=4u64 {
                 let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                 let input = input_from_reference(&r, &noisy, 100.0);
-                let o = process_trial(&model, &input, &s).expect("process");
+                let o = process(&model, &input, &s).expect("process");
                 let c = compare(&model, &o, &truth, 0.1);
                 all[0] += c.corrected_all.torque_mean / 4.0;
                 all[1] += c.filtered_all.torque_mean / 4.0;
@@ -443,9 +443,9 @@ fn ends() {
                 for seed in 1..=2u64 {
                     let noisy = synth::add_noise(&r.markers, sigma / 1000.0, seed).expect("noise");
                     let input = input_from_reference(&r, &noisy, 100.0);
-                    let o = process_trial(&model, &input, &s).expect("process");
+                    let o = process(&model, &input, &s).expect("process");
                     for k in [0usize, 1, 2, 3, 5, 8, 195, 198, 200] {
-                        let acc = |kin: &cli::pipeline::Kinematics| {
+                        let acc = |kin: &pipeline::Kinematics| {
                             let d: f64 = (0..n)
                                 .map(|i| (kin.qdd[k * n + i] - truth.kin.qdd[k * n + i]).powi(2))
                                 .sum();

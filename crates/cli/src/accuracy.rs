@@ -3,8 +3,8 @@
 //! reaction forces (|F − F_true|), over all frames and over the interior (the first and last
 //! `trim_s` seconds left out), as `shared/reference/numpy_method/evaluate.py` defines them.
 
-use crate::pipeline::{Kinematics, Outcome};
 use natcoord::{Constraints, JointKind, Model};
+use pipeline::{Kinematics, Outcome};
 use serde::Serialize;
 use std::path::Path;
 
@@ -262,7 +262,7 @@ pub fn input_from_reference(
     r: &synth::Reference,
     markers: &[Vec<[f64; 3]>],
     rate_hz: f64,
-) -> crate::pipeline::TrialInput {
+) -> pipeline::TrialInput {
     let forces = match r.force.body {
         Some(body) => vec![invdyn::ExternalForceSeries {
             name: r.force.name.clone(),
@@ -274,7 +274,7 @@ pub fn input_from_reference(
         }],
         None => Vec::new(),
     };
-    crate::pipeline::TrialInput {
+    pipeline::TrialInput {
         rate_hz,
         time: r.time().to_vec(),
         markers: markers.iter().flatten().copied().collect(),

@@ -12,9 +12,9 @@
 //! Gaps (non-finite values) break the lines.
 
 use crate::accuracy::Truth;
-use crate::pipeline::Outcome;
 use anyhow::anyhow;
 use natcoord::{JointKind, Model, NB};
+use pipeline::Outcome;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 

@@ -22,7 +22,7 @@
 //! Non-finite numbers are written as `null`.
 
 use crate::accuracy::{Comparison, ErrorSet};
-use crate::pipeline::{Outcome, ProcessSettings, Smoother};
+use pipeline::{Outcome, ProcessSettings, Smoother};
 use projection::{FrameReport, FrameStatus, MetricKind};
 use serde_json::{json, Value};
 
@@ -96,10 +96,10 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
         format!("smoother: {}", smoother_text(o)),
         format!("metric: {}", metric_text(&s.projection.metric)),
     ];
-    if s.sequence != crate::pipeline::Sequence::FilterThenProject {
+    if s.sequence != pipeline::Sequence::FilterThenProject {
         v.push(format!("IK metric: {}", metric_text(&s.ik_metric)));
     }
-    if s.sequence == crate::pipeline::Sequence::JointAngles {
+    if s.sequence == pipeline::Sequence::JointAngles {
         v.push(if s.end_blend_s > 0.0 {
             format!(
                 "trial ends: blended with the natural-coordinate spline over {} s (its weight {} at the ends)",
@@ -118,8 +118,8 @@ pub fn settings_lines(o: &Outcome) -> Vec<String> {
     v.push(format!(
         "parameters: {} (segment lengths {})",
         match o.parameters.source {
-            crate::pipeline::ParameterSource::Model => "model file",
-            crate::pipeline::ParameterSource::Estimated => "estimated from the trial (eq. 9)",
+            pipeline::ParameterSource::Model => "model file",
+            pipeline::ParameterSource::Estimated => "estimated from the trial (eq. 9)",
         },
         lengths.join(", ")
     ));

@@ -4,7 +4,7 @@
 //! 0.121 N·m / 0.40 N interior, 0.500 N·m all frames; biorbd 0.114 N·m / 0.514 N·m).
 
 use cli::accuracy::{compare, Truth};
-use cli::pipeline::{process_trial, ProcessSettings, Sequence, TrialInput};
+use pipeline::{process, ProcessSettings, Sequence, TrialInput};
 
 mod common;
 use common::{model, shared};
@@ -61,7 +61,7 @@ fn trial_input(model: &natcoord::Model, file: &str, noise: Option<(f64, u64)>) -
 fn default_settings_beat_opensim_and_biorbd_on_the_public_case() {
     let model = model();
     let input = public_input(&model);
-    let o = process_trial(&model, &input, &ProcessSettings::default()).expect("process");
+    let o = process(&model, &input, &ProcessSettings::default()).expect("process");
     let truth = Truth::read(&shared().join("bench/four_dof"), &model).expect("truth");
     let c = compare(&model, &o, &truth, 0.1);
     let (ti, fi, ta) = (
@@ -94,8 +94,8 @@ fn closed_form_joint_angle_drive_and_newton_driven_analysis_agree() {
         end_blend_s: 0.0,
         ..ProcessSettings::default()
     };
-    let a = process_trial(&model, &input, &plain).expect("angles");
-    let b = process_trial(
+    let a = process(&model, &input, &plain).expect("angles");
+    let b = process(
         &model,
         &input,
         &ProcessSettings {
@@ -129,7 +129,7 @@ fn corrected_loads_beat_filtered_only_at_every_noise_level_all_frames_and_interi
         let seeds = [1u64, 2, 3, 4];
         for &seed in &seeds {
             let input = trial_input(&model, "markers_true.trc", Some((sigma_mm / 1000.0, seed)));
-            let o = process_trial(&model, &input, &ProcessSettings::default()).expect("process");
+            let o = process(&model, &input, &ProcessSettings::default()).expect("process");
             let c = compare(&model, &o, &truth, 0.1);
             let figs = [
                 (c.corrected_all.torque_mean, c.filtered_all.torque_mean),

@@ -7,6 +7,8 @@
 //! 1.90 N, torques 0.68 N·m. The limits below leave a margin of about 1.5–2×.
 
 use assert_cmd::Command;
+use invdyn::ExternalForceSeries;
+use pipeline::ExternalForcesExt;
 use predicates::prelude::*;
 use serde_json::Value;
 use std::path::Path;
@@ -413,7 +415,7 @@ fn force_platform_columns_map_through_the_model_forces() {
         columns.push(vec![v; 3]);
     }
     let table = formats::Table::new(labels, columns).expect("table");
-    let series = cli::io::forces_from_table(&m, &table, "platforms").expect("forces");
+    let series = ExternalForceSeries::from_table(&m, &table, "platforms").expect("forces");
     assert_eq!(series.len(), 1);
     assert_eq!(series[0].name, "fp1");
     assert_eq!(series[0].body, 3);
@@ -421,7 +423,7 @@ fn force_platform_columns_map_through_the_model_forces() {
     assert_eq!(series[0].torque[2], [0.0, 0.0, 0.5]);
     // The shared MOT has `tip_…` columns only: the error names the missing ones.
     let mot = formats::mot::read(bench("external_forces.mot")).expect("mot");
-    let e =
-        cli::io::forces_from_table(&m, &mot, "external_forces.mot").expect_err("no fp1 columns");
+    let e = ExternalForceSeries::from_table(&m, &mot, "external_forces.mot")
+        .expect_err("no fp1 columns");
     assert!(e.to_string().contains("fp1_vx"), "{e}");
 }

@@ -55,7 +55,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("{}: no data rows", args.kinematics.display());
     }
     let forces: Vec<ExternalForceSeries> = match &args.forces {
-        Some(p) => cli::io::read_forces(&model, p)?,
+        Some(p) => pipeline::read_forces(&model, p).map_err(cli::io::flat)?,
         None => {
             if !model.forces.is_empty() {
                 eprintln!(

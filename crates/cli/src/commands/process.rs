@@ -1,7 +1,8 @@
 //! `kinecon process`: one marker trial through the whole method — markers → measured
 //! coordinates → gap filling → smoothing → parameters → position projection →
 //! differentiation → velocity and acceleration projection → inverse dynamics — and, on the
-//! same data, the filtered-only baseline (`cli::pipeline::process_trial`).
+//! same data, the filtered-only baseline (`pipeline::process`, the method as a library; this
+//! command reads the inputs, calls it, and writes the outputs and the report).
 //!
 //! Writes into `--out DIR`: `markers_corrected.trc`, `kinematics.csv` (layout of
 //! `truth_natural.csv`), `joint_loads.csv` (layout of `truth_loads.csv`),
@@ -15,11 +16,13 @@
 
 use anyhow::{bail, Context};
 use cli::accuracy::{compare, Comparison, Truth};
-use cli::pipeline::{
-    process_trial, Kinematics, Outcome, ParameterSource, ProcessSettings, Sequence, Smoother,
-};
 use filter::{Cutoff, FilterSettings};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use natcoord::Model;
+use pipeline::{
+    Kinematics, LoadedTrial, MarkerTrialExt, Outcome, ParameterSource, ProcessSettings, Sequence,
+    Smoother,
+};
 use projection::MetricKind;
 use serde_json::json;
 use std::io::IsTerminal;
@@ -327,6 +330,14 @@ impl Progress {
     }
 }
 
+/// The method's stages on the bar's message as each one ends.
+impl pipeline::Observer for Progress {
+    fn stage_done(&self, stage: pipeline::Stage, _seconds: f64) {
+        self.bar
+            .set_message(format!("processing: {} done", stage.description()));
+    }
+}
+
 /// Runs `f` on a rayon worker (the calling output thread waits): the memory it allocates
 /// then comes from the workers' heaps, which hold the processing's freed buffers, instead of
 /// a new thread's fresh heap (fewer pages touched for the first time).
@@ -362,8 +373,80 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     }
     let mut io_timings = Vec::new();
     progress.stage("reading inputs");
+    let mut read = read_inputs(args, &mut io_timings)?;
+    progress.done();
+
+    // Inputs the outputs must never replace.
+    let mut input_paths: Vec<PathBuf> = vec![args.model.clone(), args.markers.clone()];
+    input_paths.extend(args.forces.iter().cloned());
+    input_paths.extend(args.settings.iter().cloned());
+    if let Some(d) = &args.truth {
+        input_paths.push(d.join("truth_natural.csv"));
+        input_paths.push(d.join("truth_loads.csv"));
+    }
+    let inputs: Vec<&Path> = input_paths.iter().map(|p| p.as_path()).collect();
+
+    progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
+    let t_process = Instant::now();
+    let outcome = pipeline::process_with(&read.model, &read.loaded.input, &read.settings, progress)
+        .map_err(cli::io::flat)
+        .with_context(|| format!("processing {}", args.markers.display()))?;
+    // wall time of the whole processing (its stages overlap: the filtered-only branch runs
+    // beside the corrected one)
+    io_timings.push(("processing".into(), t_process.elapsed().as_secs_f64()));
+    progress.done();
+
+    progress.stage("writing tables");
+    // the measured markers are no longer needed: their memory takes the corrected ones
+    let spare = std::mem::take(&mut read.loaded.input.markers);
+    let out = Outputs {
+        args,
+        read: &read,
+        outcome: &outcome,
+        inputs: &inputs,
+    };
+    let written = out.write(spare, &mut io_timings)?;
+    progress.done();
+
+    progress.stage("report");
+    let t_report = Instant::now();
+    let mut outputs = written.files;
+    let report_path = args.out.join("report.json");
+    outputs.push(report_path.clone());
+    let report = out.report_json(written.comparison.as_ref(), &outputs, &io_timings);
+    // Pretty-printed, except the per-frame columns (last key), which stay on one line each
+    // block so that long trials keep a small, readable file.
+    let (head, end) = cli::report::pretty_around(&report, "frames")?;
+    cli::io::write_text_parts(&report_path, &[&head, &written.frames_json, end], &inputs)?;
+    io_timings.push(("report".into(), t_report.elapsed().as_secs_f64()));
+    progress.done();
+
+    Ok(Processed {
+        outcome,
+        comparison: written.comparison,
+        outputs,
+        notes: read.notes,
+        header: read.header,
+        timings: io_timings,
+    })
+}
+
+/// What `process` read: the settings (and where each came from), the model, the trial and
+/// the truth, with the notes for the user and the summary's header line.
+struct Read {
+    settings: ProcessSettings,
+    origin: Vec<String>,
+    model: Model,
+    loaded: LoadedTrial,
+    truth: Option<Truth>,
+    notes: Vec<String>,
+    header: String,
+}
+
+/// Reads the settings, the model, the trial (markers and forces) and the truth.
+fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Result<Read> {
     let (settings, origin) = resolve_settings(args)?;
-    let model = timed(&mut io_timings, "read_model", || {
+    let model = timed(io_timings, "read_model", || {
         cli::io::read_model(&args.model)
     })?;
     let assign: Option<Vec<usize>> = match args.assign_platforms {
@@ -379,16 +462,17 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         ),
         None => None,
     };
-    let mut loaded = timed(&mut io_timings, "read_trial", || {
-        cli::io::load_trial(
+    let loaded = timed(io_timings, "read_trial", || {
+        pipeline::load_trial(
             &model,
             &args.markers,
             args.forces.as_deref(),
             assign.as_deref(),
         )
+        .map_err(cli::io::flat)
     })?;
     let truth = match &args.truth {
-        Some(dir) => Some(timed(&mut io_timings, "read_truth", || {
+        Some(dir) => Some(timed(io_timings, "read_truth", || {
             Truth::read(dir, &model)
                 .map_err(cli::io::flat)
                 .with_context(|| format!("reading the truth in {}", dir.display()))
@@ -417,69 +501,134 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         trial.n_markers(),
         trial.units
     );
-    progress.done();
+    Ok(Read {
+        settings,
+        origin,
+        model,
+        loaded,
+        truth,
+        notes,
+        header,
+    })
+}
 
-    // Inputs the outputs must never replace.
-    let mut input_paths: Vec<PathBuf> = vec![args.model.clone(), args.markers.clone()];
-    input_paths.extend(args.forces.iter().cloned());
-    input_paths.extend(args.settings.iter().cloned());
-    if let Some(d) = &args.truth {
-        input_paths.push(d.join("truth_natural.csv"));
-        input_paths.push(d.join("truth_loads.csv"));
+/// Everything the writers of one run share.
+struct Outputs<'a> {
+    args: &'a Args,
+    read: &'a Read,
+    outcome: &'a Outcome,
+    inputs: &'a [&'a Path],
+}
+
+/// What the writing phase gave: the comparison with the truth, the files written and the
+/// per-frame columns of report.json (serialized beside the tables).
+struct Written {
+    comparison: Option<Comparison>,
+    files: Vec<PathBuf>,
+    frames_json: String,
+}
+
+impl Outputs<'_> {
+    /// Writes every table, the corrected markers and the plots, concurrently (each whole,
+    /// through a temporary file and a rename); `spare` is memory for the corrected markers.
+    fn write(
+        &self,
+        spare: Vec<[f64; 3]>,
+        io_timings: &mut Vec<(String, f64)>,
+    ) -> anyhow::Result<Written> {
+        let (out, outcome) = (&self.args.out, self.outcome);
+        let fo = out.join("filtered_only");
+        for d in [out, &fo] {
+            std::fs::create_dir_all(d)
+                .with_context(|| format!("cannot create the output directory {}", d.display()))?;
+        }
+        let t_write = Instant::now();
+        let comparison = self
+            .read
+            .truth
+            .as_ref()
+            .map(|tr| compare(&self.read.model, outcome, tr, self.args.trim_s));
+        // One thread per output: the formatting inside runs on the rayon pool, while a
+        // thread that waits for its file to be written blocks no worker.
+        let (trc, frames, corr, base, plots, frames_json) = std::thread::scope(|sc| {
+            // the per-frame columns of report.json, serialized beside the tables
+            let frames_json = sc.spawn(|| on_pool(|| cli::report::frames_columns(outcome)));
+            let trc = sc.spawn(|| self.write_trc(spare));
+            let frames = sc.spawn(|| self.write_frames());
+            let corr = sc.spawn(|| self.write_pair(out, &outcome.corrected, &outcome.loads));
+            let base =
+                sc.spawn(|| self.write_pair(&fo, &outcome.baseline, &outcome.baseline_loads));
+            let plots = sc.spawn(|| self.write_plots());
+            let join = |h: std::thread::ScopedJoinHandle<'_, anyhow::Result<Vec<PathBuf>>>| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("an output writer panicked")))
+            };
+            (
+                join(trc),
+                join(frames),
+                join(corr),
+                join(base),
+                plots
+                    .join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
+                frames_json
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("the report writer panicked")),
+            )
+        });
+        let frames_json = frames_json??;
+        let mut files = Vec::new();
+        files.extend(trc?);
+        files.extend(corr?);
+        files.extend(base?);
+        files.extend(frames?);
+        let (plot_files, plot_s) = plots?;
+        io_timings.push(("write_outputs".into(), t_write.elapsed().as_secs_f64()));
+        if !self.args.no_plots {
+            io_timings.push(("plots".into(), plot_s));
+        }
+        files.extend(plot_files);
+        Ok(Written {
+            comparison,
+            files,
+            frames_json,
+        })
     }
-    let inputs: Vec<&Path> = input_paths.iter().map(|p| p.as_path()).collect();
 
-    progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
-    let t_process = Instant::now();
-    let outcome = process_trial(&model, &loaded.input, &settings)
-        .map_err(cli::io::flat)
-        .with_context(|| format!("processing {}", args.markers.display()))?;
-    // wall time of the whole processing (its stages overlap: the filtered-only branch runs
-    // beside the corrected one)
-    io_timings.push(("processing".into(), t_process.elapsed().as_secs_f64()));
-    progress.done();
-
-    progress.stage("writing tables");
-    let out = &args.out;
-    let fo = out.join("filtered_only");
-    for d in [out, &fo] {
-        std::fs::create_dir_all(d)
-            .with_context(|| format!("cannot create the output directory {}", d.display()))?;
-    }
-    let t_write = Instant::now();
-    let om = &outcome.model;
-    let comparison = truth
-        .as_ref()
-        .map(|tr| compare(&model, &outcome, tr, args.trim_s));
-    // Every output is independent: the tables and the plots are written concurrently
-    // (each whole, through a temporary file and a rename).
-    let trc_path = out.join("markers_corrected.trc");
-    let frames_path = out.join("frames.csv");
-    // the measured markers are no longer needed: their memory takes the corrected ones
-    let spare = std::mem::take(&mut loaded.input.markers);
-    let write_trc = || -> anyhow::Result<Vec<PathBuf>> {
-        formats::ensure_not_input(&trc_path, &inputs)?;
+    /// `markers_corrected.trc`: the model's markers of the corrected kinematics, in the
+    /// units, rate and frame numbers of the marker file.
+    fn write_trc(&self, spare: Vec<[f64; 3]>) -> anyhow::Result<Vec<PathBuf>> {
+        let trc_path = self.args.out.join("markers_corrected.trc");
+        let trial = &self.read.loaded.markers.trial;
+        formats::ensure_not_input(&trc_path, self.inputs)?;
         // computed on a pool thread (see `on_pool`), written from this one
         let corrected_markers = on_pool(|| {
-            cli::io::markers_of(
-                om,
-                &outcome.corrected.q,
+            pipeline::markers_of(
+                &self.outcome.model,
+                &self.outcome.corrected.q,
                 (trial.rate_hz, trial.first_frame, trial.units),
                 spare,
             )
         });
         formats::trc::write(&trc_path, &corrected_markers).map_err(cli::io::flat)?;
-        Ok(vec![trc_path.clone()])
-    };
-    let write_pair = |dir: &Path, kin: &Kinematics, loads: &invdyn::TrialDynamics| {
+        Ok(vec![trc_path])
+    }
+
+    /// `kinematics.csv` and `joint_loads.csv` of `kin` and `loads` into `dir`.
+    fn write_pair(
+        &self,
+        dir: &Path,
+        kin: &Kinematics,
+        loads: &invdyn::TrialDynamics,
+    ) -> anyhow::Result<Vec<PathBuf>> {
+        let (om, time, inputs) = (&self.outcome.model, &self.outcome.time, self.inputs);
         let kp = dir.join("kinematics.csv");
         let lp = dir.join("joint_loads.csv");
         // two threads of their own (not the pool's): each writes its file while the pool
         // formats the next rows (`formats::blocks`)
         let (a, b) = std::thread::scope(|sc| {
-            let loads_file =
-                sc.spawn(|| cli::io::write_loads_csv(&lp, om, &outcome.time, loads, &inputs));
-            let a = cli::io::write_kinematics_csv(&kp, &model, &outcome.time, kin, &inputs);
+            let loads_file = sc.spawn(|| cli::io::write_loads_csv(&lp, om, time, loads, inputs));
+            let a = cli::io::write_kinematics_csv(&kp, &self.read.model, time, kin, inputs);
             let b = loads_file
                 .join()
                 .unwrap_or_else(|_| Err(anyhow::anyhow!("the joint-loads writer panicked")));
@@ -487,153 +636,116 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         });
         a?;
         b?;
-        anyhow::Ok(vec![kp, lp])
-    };
-    let write_frames = || -> anyhow::Result<Vec<PathBuf>> {
+        Ok(vec![kp, lp])
+    }
+
+    /// `frames.csv`: the per-frame report.
+    fn write_frames(&self) -> anyhow::Result<Vec<PathBuf>> {
+        let frames_path = self.args.out.join("frames.csv");
         let header = cli::report::frames_header();
         cli::io::write_csv_rows(
             &frames_path,
             &header,
-            outcome.time.len(),
-            &inputs,
-            |k, row| cli::report::frames_row(&outcome, k, |v| row.push(v)),
+            self.outcome.time.len(),
+            self.inputs,
+            |k, row| cli::report::frames_row(self.outcome, k, |v| row.push(v)),
         )?;
-        Ok(vec![frames_path.clone()])
-    };
-    let plot_dir = out.join("plots");
-    let write_plots = || -> anyhow::Result<(Vec<PathBuf>, f64)> {
-        if args.no_plots {
+        Ok(vec![frames_path])
+    }
+
+    /// The plots (none with `--no-plots`) and the seconds they took.
+    fn write_plots(&self) -> anyhow::Result<(Vec<PathBuf>, f64)> {
+        if self.args.no_plots {
             return Ok((Vec::new(), 0.0));
         }
         let t = Instant::now();
+        let plot_dir = self.args.out.join("plots");
         let files = on_pool(|| {
-            cli::plots::write_plots(&plot_dir, &model, &outcome, truth.as_ref(), &inputs)
+            cli::plots::write_plots(
+                &plot_dir,
+                &self.read.model,
+                self.outcome,
+                self.read.truth.as_ref(),
+                self.inputs,
+            )
         })?;
         Ok((files, t.elapsed().as_secs_f64()))
-    };
-    // One thread per output: the formatting inside runs on the rayon pool, while a thread
-    // that waits for its file to be written blocks no worker.
-    let (trc, frames, corr, base, plots, frames_json) = std::thread::scope(|sc| {
-        // the per-frame columns of report.json, serialized beside the tables
-        let frames_json = sc.spawn(|| on_pool(|| cli::report::frames_columns(&outcome)));
-        let trc = sc.spawn(write_trc);
-        let frames = sc.spawn(write_frames);
-        let corr = sc.spawn(|| write_pair(out, &outcome.corrected, &outcome.loads));
-        let base = sc.spawn(|| write_pair(&fo, &outcome.baseline, &outcome.baseline_loads));
-        let plots = sc.spawn(write_plots);
-        let join = |h: std::thread::ScopedJoinHandle<'_, anyhow::Result<Vec<PathBuf>>>| {
-            h.join()
-                .unwrap_or_else(|_| Err(anyhow::anyhow!("an output writer panicked")))
-        };
-        (
-            join(trc),
-            join(frames),
-            join(corr),
-            join(base),
-            plots
-                .join()
-                .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
-            frames_json
-                .join()
-                .map_err(|_| anyhow::anyhow!("the report writer panicked")),
-        )
-    });
-    let frames_json = frames_json??;
-    let mut outputs = Vec::new();
-    outputs.extend(trc?);
-    outputs.extend(corr?);
-    outputs.extend(base?);
-    outputs.extend(frames?);
-    let (plot_files, plot_s) = plots?;
-    io_timings.push(("write_outputs".into(), t_write.elapsed().as_secs_f64()));
-    if !args.no_plots {
-        io_timings.push(("plots".into(), plot_s));
     }
-    outputs.extend(plot_files);
-    progress.done();
 
-    progress.stage("report");
-    let t_report = Instant::now();
-    let report_path = out.join("report.json");
-    outputs.push(report_path.clone());
-    let timings: Vec<serde_json::Value> = outcome
-        .timings
-        .iter()
-        .chain(io_timings.iter())
-        .map(|(s, t)| json!({"stage": s, "seconds": t}))
-        .collect();
-    let forces: Vec<serde_json::Value> = loaded
-        .input
-        .forces
-        .iter()
-        .map(|f| {
-            json!({
-                "name": f.name,
-                "body": model.bodies.get(f.body).map(|b| b.name.clone()),
-                "samples": f.time.len(),
-                "free_moment": !f.torque.is_empty(),
-            })
-        })
-        .collect();
-    let gaps_filled: usize = outcome.gaps.iter().map(|g| g.filled_frames).sum();
-    let report = json!({
-        "kinecon": {"version": env!("CARGO_PKG_VERSION"), "command": "process"},
-        "inputs": {
-            "model": args.model,
-            "model_name": model.name,
-            "markers": {
-                "path": args.markers,
-                "format": loaded.markers.format,
-                "units": trial.units.as_str(),
-                "rate_hz": trial.rate_hz,
-                "frames": trial.n_frames,
-                "first_frame": trial.first_frame,
-                "markers_in_file": trial.n_markers(),
-                "markers_used": model.markers.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
-                "markers_unused": cli::io::unused_markers(&model, trial),
-            },
-            "forces": {"source": loaded.forces_source, "series": forces},
-            "truth": args.truth,
-            "trim_s": args.trim_s,
-        },
-        "settings": outcome.settings,
-        "settings_origin": origin,
-        "resolved": cli::report::resolved_json(&outcome),
-        "parameters": outcome.parameters,
-        "estimated_markers": outcome
-            .estimated_markers
+    /// report.json without its per-frame columns (`frames`, written after it).
+    fn report_json(
+        &self,
+        comparison: Option<&Comparison>,
+        outputs: &[PathBuf],
+        io_timings: &[(String, f64)],
+    ) -> serde_json::Value {
+        let (args, read, outcome) = (self.args, self.read, self.outcome);
+        let (model, loaded) = (&read.model, &read.loaded);
+        let trial = &loaded.markers.trial;
+        let timings: Vec<serde_json::Value> = outcome
+            .timings
             .iter()
-            .map(|(name, c, frames)| serde_json::json!({"marker": name, "local": c, "frames": frames}))
-            .collect::<Vec<_>>(),
-        "gaps": {
-            "max_gap_frames": outcome.settings.max_gap_frames,
-            "frames_filled": gaps_filled,
-            "markers": outcome.gaps,
-            "flagged_frames": outcome.flagged_frames,
-        },
-        "summary": cli::report::summary_json(&outcome),
-        "notes": notes,
-        "timings_s": timings,
-        "outputs": outputs,
-        "accuracy": comparison,
-        "smoothing": outcome.smoothing,
-        "problem_frames": cli::report::problem_frames_json(&outcome),
-    });
-    // Pretty-printed, except the per-frame columns (last key), which stay on one line each
-    // block so that long trials keep a small, readable file.
-    let (head, end) = cli::report::pretty_around(&report, "frames")?;
-    cli::io::write_text_parts(&report_path, &[&head, &frames_json, end], &inputs)?;
-    io_timings.push(("report".into(), t_report.elapsed().as_secs_f64()));
-    progress.done();
-
-    Ok(Processed {
-        outcome,
-        comparison,
-        outputs,
-        notes,
-        header,
-        timings: io_timings,
-    })
+            .chain(io_timings.iter())
+            .map(|(s, t)| json!({"stage": s, "seconds": t}))
+            .collect();
+        let forces: Vec<serde_json::Value> = loaded
+            .input
+            .forces
+            .iter()
+            .map(|f| {
+                json!({
+                    "name": f.name,
+                    "body": model.bodies.get(f.body).map(|b| b.name.clone()),
+                    "samples": f.time.len(),
+                    "free_moment": !f.torque.is_empty(),
+                })
+            })
+            .collect();
+        let gaps_filled: usize = outcome.gaps.iter().map(|g| g.filled_frames).sum();
+        json!({
+            "kinecon": {"version": env!("CARGO_PKG_VERSION"), "command": "process"},
+            "inputs": {
+                "model": args.model,
+                "model_name": model.name,
+                "markers": {
+                    "path": args.markers,
+                    "format": loaded.markers.format,
+                    "units": trial.units.as_str(),
+                    "rate_hz": trial.rate_hz,
+                    "frames": trial.n_frames,
+                    "first_frame": trial.first_frame,
+                    "markers_in_file": trial.n_markers(),
+                    "markers_used": model.markers.iter().map(|m| m.name.clone()).collect::<Vec<_>>(),
+                    "markers_unused": trial.unused_markers(model),
+                },
+                "forces": {"source": loaded.forces_source, "series": forces},
+                "truth": args.truth,
+                "trim_s": args.trim_s,
+            },
+            "settings": outcome.settings,
+            "settings_origin": read.origin,
+            "resolved": cli::report::resolved_json(outcome),
+            "parameters": outcome.parameters,
+            "estimated_markers": outcome
+                .estimated_markers
+                .iter()
+                .map(|(name, c, frames)| serde_json::json!({"marker": name, "local": c, "frames": frames}))
+                .collect::<Vec<_>>(),
+            "gaps": {
+                "max_gap_frames": outcome.settings.max_gap_frames,
+                "frames_filled": gaps_filled,
+                "markers": outcome.gaps,
+                "flagged_frames": outcome.flagged_frames,
+            },
+            "summary": cli::report::summary_json(outcome),
+            "notes": read.notes,
+            "timings_s": timings,
+            "outputs": outputs,
+            "accuracy": comparison,
+            "smoothing": outcome.smoothing,
+            "problem_frames": cli::report::problem_frames_json(outcome),
+        })
+    }
 }
 
 /// The short summary printed on stdout.

@@ -1,0 +1,121 @@
+//! The crate's two error types: [`InputError`] for reading a trial and mapping it onto a
+//! model (each names the file, and the line, marker or column concerned), [`PipelineError`]
+//! for processing it.
+
+/// Errors of the pipeline (each names what went wrong).
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// Settings out of range.
+    #[error("invalid settings: {0}")]
+    Settings(String),
+    /// The trial is too short for the chosen smoothing.
+    #[error("the trial has {frames} frames; {needed} are needed ({why})")]
+    TooShort {
+        /// Frames in the trial.
+        frames: usize,
+        /// Frames needed.
+        needed: usize,
+        /// Why.
+        why: String,
+    },
+    /// A filtering error.
+    #[error("filtering {what}: {source}")]
+    Filter {
+        /// Which signal.
+        what: String,
+        /// Cause.
+        source: filter::FilterError,
+    },
+    /// A projection error.
+    #[error("projection: {0}")]
+    Projection(#[from] projection::ProjectionError),
+    /// An inverse-dynamics error.
+    #[error("inverse dynamics: {0}")]
+    InvDyn(#[from] invdyn::InvDynError),
+}
+
+/// Errors of reading a trial and mapping it onto a model: each names the file (or the
+/// in-memory source given), and the line (where the reader gives it), the marker or the
+/// force column concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    /// The marker file could not be read or is malformed (the reader's error names the
+    /// file and the line).
+    #[error("reading the markers: {0}")]
+    Markers(formats::FormatError),
+    /// The external-loads file could not be read or is malformed (names the file and line).
+    #[error("reading the external forces: {0}")]
+    Forces(formats::FormatError),
+    /// The marker file's extension is neither `.trc` nor `.c3d`.
+    #[error("{file}: unsupported marker file (expected .trc or .c3d)")]
+    UnsupportedMarkerFile {
+        /// The file.
+        file: String,
+    },
+    /// Markers the model needs are not in the file.
+    #[error(
+        "{file}: {} marker(s) the model needs are not in the file: {} (the file has: {})",
+        missing.len(),
+        missing.join(", "),
+        available.join(", ")
+    )]
+    MissingMarkers {
+        /// The file.
+        file: String,
+        /// The model's markers the file lacks.
+        missing: Vec<String>,
+        /// The file's markers.
+        available: Vec<String>,
+    },
+    /// An external-loads table without a `time` column.
+    #[error("{file}: no `time` column")]
+    NoTime {
+        /// The file.
+        file: String,
+    },
+    /// Times not finite or not strictly increasing (`row` is the 1-based data row).
+    #[error(
+        "{file}: the time column must be finite and strictly increasing (rows {row} and {}: {before} then {after})",
+        row + 1
+    )]
+    TimeNotIncreasing {
+        /// The file.
+        file: String,
+        /// 1-based data row of the first of the two times.
+        row: usize,
+        /// The time of that row, s.
+        before: f64,
+        /// The time of the next row, s.
+        after: f64,
+    },
+    /// Columns of the model's external forces are missing from the table.
+    #[error(
+        "{file}: no columns for the model's external force(s): missing {} (the file has: {})",
+        missing.join(", "),
+        available.join(", ")
+    )]
+    MissingForceColumns {
+        /// The file.
+        file: String,
+        /// The missing columns (`<name>_vx`, ...).
+        missing: Vec<String>,
+        /// The table's columns.
+        available: Vec<String>,
+    },
+    /// A force has some of its free-moment columns but not all three.
+    #[error("{file}: force `{force}` has only some of {force}_torque_x, {force}_torque_y, {force}_torque_z")]
+    PartialTorque {
+        /// The file.
+        file: String,
+        /// The force's name.
+        force: String,
+    },
+    /// A force-platform column is missing (`fp<k>_<component>`).
+    #[error("{file}: no column {column}")]
+    MissingColumn {
+        /// The file.
+        file: String,
+        /// The column.
+        column: String,
+    },
+}

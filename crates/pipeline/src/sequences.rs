@@ -1,0 +1,395 @@
+//! The corrected chain of [`crate::process`], one function per [`Sequence`]: consistent
+//! positions (eq. 20), then the rate projections (eqs. 21–22) and inverse dynamics (eq. 24)
+//! common to every order.
+
+use crate::outcome::{ChannelSmoothing, Kinematics};
+use crate::progress::{Laps, Observer, Stage};
+use crate::settings::{ProcessSettings, Sequence, Smoother, END_SEGMENT_S};
+use crate::smoothing::{columns, derivatives, slices, smooth_all, smooth_blocks};
+use crate::PipelineError;
+use invdyn::TrialDynamics;
+use natcoord::Model;
+use projection::{FrameReport, Metric, ProjectionSettings, RatesReport};
+use rayon::prelude::*;
+
+/// What both branches of one trial share: the models, the settings, the measured
+/// coordinates and the applied loads.
+pub(crate) struct TrialContext<'a> {
+    /// The model with every marker placed (its joint chain gives the joint angles).
+    pub(crate) model: &'a Model,
+    /// The same model with the constraint constants used (`settings.parameters`).
+    pub(crate) model_used: &'a Model,
+    /// The settings, the sequence resolved.
+    pub(crate) settings: &'a ProcessSettings,
+    /// The measured coordinates (eq. 19), frames × n.
+    pub(crate) measured: &'a [f64],
+    /// Frames without enough markers for every body (left empty).
+    pub(crate) flagged: &'a [usize],
+    /// The external loads resampled at the frames.
+    pub(crate) loads_per_frame: &'a [Vec<invdyn::AppliedLoad>],
+    /// Sampling interval, s.
+    pub(crate) dt: f64,
+    /// Sampling rate, Hz.
+    pub(crate) rate_hz: f64,
+    /// The coordinate names (`B2_u_x`, ...), n of them.
+    pub(crate) names: &'a [String],
+    /// Told of each stage as it ends.
+    pub(crate) observer: &'a dyn Observer,
+}
+
+/// What the corrected chain gives, with its stage timings.
+pub(crate) struct Corrected {
+    pub(crate) kin: Kinematics,
+    pub(crate) smoothing: Vec<ChannelSmoothing>,
+    pub(crate) ik_reports: Vec<FrameReport>,
+    pub(crate) position_reports: Vec<FrameReport>,
+    pub(crate) rate_reports: Vec<RatesReport>,
+    pub(crate) loads: TrialDynamics,
+    pub(crate) timings: Vec<(String, f64)>,
+}
+
+/// Consistent positions (and the rates to be projected) of one sequence, with their reports.
+struct Consistent {
+    kin: Kinematics,
+    smoothing: Vec<ChannelSmoothing>,
+    ik_reports: Vec<FrameReport>,
+    position_reports: Vec<FrameReport>,
+}
+
+/// The corrected chain for `cx.settings.sequence`: consistent kinematics (eqs. 20–22) and
+/// their inverse dynamics. `start` is the smoothed baseline and its report, which the
+/// paper's order (`filter_then_project`) projects; the other orders start from the measured
+/// coordinates.
+pub(crate) fn corrected_chain(
+    cx: &TrialContext,
+    start: Option<(&Kinematics, &[ChannelSmoothing])>,
+) -> Result<Corrected, PipelineError> {
+    let (model_used, settings) = (cx.model_used, cx.settings);
+    let n = cx.model.n_coords();
+    let mut laps = Laps::new(cx.observer);
+    let final_metric = Metric::new(model_used, &settings.projection.metric)?;
+    let Consistent {
+        kin: mut corrected,
+        smoothing,
+        ik_reports,
+        position_reports,
+    } = match settings.sequence {
+        Sequence::FilterThenProject => filter_then_project(cx, &final_metric, start, &mut laps)?,
+        Sequence::ProjectThenSmooth => project_then_smooth(cx, &final_metric, &mut laps)?,
+        Sequence::Driven => silva_ambrosio(cx, &final_metric, &mut laps)?,
+        Sequence::JointAngles => joint_angles(cx, &final_metric, &mut laps)?,
+    };
+    // Frames without enough markers stay empty.
+    for &k in cx.flagged {
+        for a in [&mut corrected.q, &mut corrected.qd, &mut corrected.qdd] {
+            a[k * n..(k + 1) * n].fill(f64::NAN);
+        }
+    }
+    let rate_reports = projection::project_rates(
+        model_used,
+        &final_metric,
+        (&settings.projection).into(),
+        &corrected.q,
+        &mut corrected.qd,
+        &mut corrected.qdd,
+    );
+    laps.lap(Stage::RateProjection);
+
+    let loads = invdyn::inverse_dynamics(
+        model_used,
+        &settings.invdyn,
+        &corrected.q,
+        &corrected.qd,
+        &corrected.qdd,
+        cx.loads_per_frame,
+    )?;
+    laps.lap(Stage::InverseDynamics);
+    Ok(Corrected {
+        kin: corrected,
+        smoothing,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+        timings: laps.timings,
+    })
+}
+
+/// `filter_then_project`, the paper: the smoothed baseline projected (eq. 20); with the
+/// Butterworth smoother the corrected positions differentiated.
+fn filter_then_project(
+    cx: &TrialContext,
+    final_metric: &Metric,
+    start: Option<(&Kinematics, &[ChannelSmoothing])>,
+    laps: &mut Laps,
+) -> Result<Consistent, PipelineError> {
+    let settings = cx.settings;
+    let n = cx.model.n_coords();
+    let frames = cx.measured.len() / n;
+    let Some((baseline, baseline_info)) = start else {
+        return Err(PipelineError::Settings(
+            "the filter_then_project order projects the smoothed baseline".into(),
+        ));
+    };
+    let mut k = baseline.clone();
+    let reports =
+        projection::project_positions(cx.model_used, final_metric, &settings.projection, &mut k.q);
+    laps.lap(Stage::PositionProjection);
+    // The paper differentiates the corrected positions; the spline gives its own
+    // rates and accelerations, which are projected as they are.
+    if let Smoother::Butterworth { derivative, .. } = &settings.smoother {
+        let cols = columns(&k.q, n);
+        (k.qd, k.qdd) = derivatives(&slices(&cols), frames, cx.dt, *derivative, cx.names)?;
+    }
+    laps.lap(Stage::Differentiation);
+    Ok(Consistent {
+        kin: k,
+        smoothing: baseline_info.to_vec(),
+        ik_reports: Vec::new(),
+        position_reports: reports,
+    })
+}
+
+/// `project_then_smooth`: inverse kinematics, the consistent coordinates smoothed, then
+/// projected again (eq. 20).
+fn project_then_smooth(
+    cx: &TrialContext,
+    final_metric: &Metric,
+    laps: &mut Laps,
+) -> Result<Consistent, PipelineError> {
+    let settings = cx.settings;
+    let n = cx.model.n_coords();
+    let (q, ik_reports) = inverse_kinematics(cx.model_used, settings, cx.measured)?;
+    laps.lap(Stage::InverseKinematics);
+    let (mut k, info) = smooth_all(&q, n, cx.dt, cx.rate_hz, &settings.smoother, cx.names)?;
+    laps.lap(Stage::SmoothingConsistent);
+    let reports =
+        projection::project_positions(cx.model_used, final_metric, &settings.projection, &mut k.q);
+    laps.lap(Stage::PositionProjection);
+    Ok(Consistent {
+        kin: k,
+        smoothing: info,
+        ik_reports,
+        position_reports: reports,
+    })
+}
+
+/// `driven`, Silva and Ambrósio: inverse kinematics, then the `driven` crate's analysis
+/// through the smoothed joint angles (eq. 14 of the paper), then projected (eq. 20).
+fn silva_ambrosio(
+    cx: &TrialContext,
+    final_metric: &Metric,
+    laps: &mut Laps,
+) -> Result<Consistent, PipelineError> {
+    let settings = cx.settings;
+    let (q, ik_reports) = inverse_kinematics(cx.model_used, settings, cx.measured)?;
+    laps.lap(Stage::InverseKinematics);
+    let Smoother::Spline(spline) = &settings.smoother else {
+        return Err(PipelineError::Settings(
+            "the driven sequence smooths the joint angles with the spline smoother".into(),
+        ));
+    };
+    let dk = driven::silva_ambrosio(cx.model_used, &q, cx.dt, spline)
+        .map_err(|e| PipelineError::Settings(format!("driven kinematics: {e}")))?;
+    let info = dk
+        .smoothing
+        .iter()
+        .map(|a| ChannelSmoothing {
+            coordinate: a.joint.clone(),
+            value: a.log_lambda,
+            noise_sd: Some(a.noise_sd),
+        })
+        .collect();
+    let mut k = Kinematics {
+        q: dk.q,
+        qd: dk.qd,
+        qdd: dk.qdd,
+    };
+    let reports =
+        projection::project_positions(cx.model_used, final_metric, &settings.projection, &mut k.q);
+    laps.lap(Stage::DrivenKinematics);
+    Ok(Consistent {
+        kin: k,
+        smoothing: info,
+        ik_reports,
+        position_reports: reports,
+    })
+}
+
+/// `joint_angles`, the default: inverse kinematics, the joint angles smoothed, the model
+/// driven through them (consistent by construction), the ends blended with the spline of
+/// the natural coordinates, then projected (eq. 20).
+fn joint_angles(
+    cx: &TrialContext,
+    final_metric: &Metric,
+    laps: &mut Laps,
+) -> Result<Consistent, PipelineError> {
+    let (model, settings) = (cx.model, cx.settings);
+    let n = model.n_coords();
+    let frames = cx.measured.len() / n;
+    let (q, ik_reports) = inverse_kinematics(cx.model_used, settings, cx.measured)?;
+    laps.lap(Stage::InverseKinematics);
+    let chain = synth::ChainKinematics::new(model)
+        .map_err(|e| PipelineError::Settings(format!("joint-angle smoothing: {e}")))?;
+    let nj = model.joints.len();
+    // every joint is revolute here (the chain recursion accepted the model)
+    let angles: Vec<f64> = driven::joint_angle_trajectory(model, &q)
+        .into_iter()
+        .flatten()
+        .collect();
+    let angle_names: Vec<String> = model.joints.iter().map(|j| j.name.clone()).collect();
+    let (sm, info) = smooth_all(
+        &angles,
+        nj,
+        cx.dt,
+        cx.rate_hz,
+        &settings.smoother,
+        &angle_names,
+    )?;
+    laps.lap(Stage::SmoothingAngles);
+    // the natural-coordinate spline of the IK result on the end segments only, before the
+    // IK positions' memory becomes the corrected positions
+    let ends = end_segments(cx, &q)?;
+    // (q's memory holds the IK positions, qd and qdd are zeroed, not filled: every
+    // entry is written below, the frames in parallel, so the new pages are first
+    // touched in parallel)
+    let mut k = Kinematics {
+        q,
+        qd: vec![0.0; frames * n],
+        qdd: vec![0.0; frames * n],
+    };
+    drive_chain(&chain, &sm, nj, n, &mut k);
+    if let Some((seg, ends)) = ends {
+        blend_ends(cx, seg, &ends, &mut k);
+    }
+    let reports =
+        projection::project_positions(cx.model_used, final_metric, &settings.projection, &mut k.q);
+    laps.lap(Stage::DrivenKinematics);
+    Ok(Consistent {
+        kin: k,
+        smoothing: info,
+        ik_reports,
+        position_reports: reports,
+    })
+}
+
+/// The segment length in frames and the smoothed end segments (one when the segment is the
+/// whole trial); `None` when the end blend is off.
+type EndSegments = Option<(usize, Vec<(Kinematics, Vec<ChannelSmoothing>)>)>;
+
+/// The spline of the natural coordinates `q` (frames × n) on the first and last segments
+/// of [`END_SEGMENT_S`] (at least 10 × `end_blend_s`), both in one call (one length: they
+/// share the gain tables).
+fn end_segments(cx: &TrialContext, q: &[f64]) -> Result<EndSegments, PipelineError> {
+    let n = cx.model.n_coords();
+    let frames = q.len() / n;
+    let (dt, tb) = (cx.dt, cx.settings.end_blend_s);
+    if !(tb > 0.0 && frames > 1) {
+        return Ok(None);
+    }
+    let seg = (((END_SEGMENT_S.max(10.0 * tb)) / dt).ceil() as usize).min(frames);
+    let part = |start: usize| &q[start * n..(start + seg) * n];
+    let parts: Vec<&[f64]> = if seg == frames {
+        vec![part(0)]
+    } else {
+        vec![part(0), part(frames - seg)]
+    };
+    let kn = smooth_blocks(&parts, n, dt, cx.rate_hz, &cx.settings.smoother, cx.names)?;
+    Ok(Some((seg, kn)))
+}
+
+/// The natural coordinates, rates and accelerations of the chain driven through the
+/// smoothed joint angles `sm` (frames × nj each), written into `k` (frames × n), the frames
+/// in parallel.
+fn drive_chain(
+    chain: &synth::ChainKinematics,
+    sm: &Kinematics,
+    nj: usize,
+    n: usize,
+    k: &mut Kinematics,
+) {
+    k.q.par_chunks_mut(n)
+        .zip(k.qd.par_chunks_mut(n))
+        .zip(k.qdd.par_chunks_mut(n))
+        .enumerate()
+        .for_each_init(
+            || chain.scratch(),
+            |scratch, (f, ((q, qd), qdd))| {
+                let r = f * nj..(f + 1) * nj;
+                let out = synth::NaturalOut {
+                    q: &mut *q,
+                    qd: &mut *qd,
+                    qdd: &mut *qdd,
+                };
+                let (a, ad, add) = (&sm.q[r.clone()], &sm.qd[r.clone()], &sm.qdd[r]);
+                if chain.natural_into(a, ad, add, scratch, out).is_err() {
+                    // natural_into fails only on lengths (the chain and n come from
+                    // the same model, so never expected); such a frame stays empty
+                    for x in [q, qd, qdd] {
+                        x.fill(f64::NAN);
+                    }
+                }
+            },
+        );
+}
+
+/// Over the first and last `end_blend_s` the driven kinematics `k` averaged with the
+/// natural-coordinate spline of the end segments (weight `end_blend_weight` at the trial's
+/// ends, falling to 0 as a raised cosine).
+fn blend_ends(
+    cx: &TrialContext,
+    seg: usize,
+    ends: &[(Kinematics, Vec<ChannelSmoothing>)],
+    k: &mut Kinematics,
+) {
+    let n = cx.model.n_coords();
+    let frames = k.q.len() / n;
+    let (dt, tb) = (cx.dt, cx.settings.end_blend_s);
+    let t_end = frames.saturating_sub(1) as f64 * dt;
+    for (start, (kn, _)) in [0, frames - seg].into_iter().zip(ends) {
+        for g in 0..seg {
+            let f = start + g;
+            let t = f as f64 * dt;
+            let d = t.min(t_end - t);
+            if d >= tb {
+                continue;
+            }
+            let w =
+                cx.settings.end_blend_weight * 0.5 * (1.0 + (std::f64::consts::PI * d / tb).cos());
+            for (a, b) in [
+                (&mut k.q, &kn.q),
+                (&mut k.qd, &kn.qd),
+                (&mut k.qdd, &kn.qdd),
+            ] {
+                for i in 0..n {
+                    let (x, y) = (&mut a[f * n + i], b[g * n + i]);
+                    if y.is_finite() && x.is_finite() {
+                        *x = w * y + (1.0 - w) * *x;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Inverse kinematics in natural coordinates: every frame of the measured coordinates
+/// projected onto the constraint manifold in `settings.ik_metric` (eq. 20), with the
+/// position projection's tolerances. Returns the consistent frames and their reports.
+fn inverse_kinematics(
+    model: &Model,
+    settings: &ProcessSettings,
+    measured: &[f64],
+) -> Result<(Vec<f64>, Vec<FrameReport>), PipelineError> {
+    let metric = Metric::new(model, &settings.ik_metric)?;
+    let ik_settings = ProjectionSettings {
+        metric: settings.ik_metric.clone(),
+        ..settings.projection.clone()
+    };
+    // copied in parallel (its pages first touched by both threads)
+    let mut q = vec![0.0; measured.len()];
+    q.par_chunks_mut(1 << 14)
+        .zip(measured.par_chunks(1 << 14))
+        .for_each(|(d, s)| d.copy_from_slice(s));
+    let reports = projection::project_positions(model, &metric, &ik_settings, &mut q);
+    Ok((q, reports))
+}

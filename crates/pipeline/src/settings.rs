@@ -1,0 +1,203 @@
+//! The settings of the method ([`ProcessSettings`]: one source for every default, which
+//! `kinecon process` uses as they are) and its choices: the order of operations
+//! ([`Sequence`]), the smoother ([`Smoother`]) and the source of the constraint constants
+//! ([`ParameterSource`]).
+
+use crate::PipelineError;
+use filter::{Cutoff, FilterSettings, SplineSettings};
+use invdyn::InvDynSettings;
+use projection::{MetricKind, ProjectionSettings};
+use serde::{Deserialize, Serialize};
+
+/// Which order of operations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sequence {
+    /// The paper: smooth, then project.
+    FilterThenProject,
+    /// Inverse kinematics (marker-metric projection) first, then smooth, then project.
+    ProjectThenSmooth,
+    /// Inverse kinematics first, then the joint angles are smoothed and the model is driven
+    /// through them (consistent by construction; revolute trees only), then projected onto
+    /// the manifold of the parameters used.
+    JointAngles,
+    /// The Silva–Ambrósio method through the `driven` crate: inverse kinematics, joint
+    /// angles smoothed by the spline, then the driven kinematic analysis (Newton with the
+    /// square Jacobian of constraints + angle drivers, eq. 14 of the paper) frame by frame.
+    /// Revolute joints only; works for closed loops too.
+    Driven,
+}
+
+/// How the coordinates are smoothed (and differentiated).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Smoother {
+    /// Zero-phase Butterworth (SciPy's filtfilt), then finite differences.
+    Butterworth {
+        /// Filter settings (cutoff, order, padding).
+        filter: FilterSettings,
+        /// Differentiation stencil.
+        derivative: filter::Method,
+    },
+    /// Quintic smoothing spline (Kalman/RTS), smoothing chosen by maximum likelihood per
+    /// coordinate; positions, rates and accelerations come from the spline itself.
+    Spline(SplineSettings),
+}
+
+/// Where the constants of the rigid-body and joint equations come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParameterSource {
+    /// The model file's reference configuration (as OpenSim uses its scaled model).
+    Model,
+    /// Averaged over the trial's measured coordinates (the paper, eq. 9).
+    Estimated,
+}
+
+/// Every setting of `process`, written resolved into report.json.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ProcessSettings {
+    /// Order of operations.
+    pub sequence: Sequence,
+    /// Smoothing of the coordinates (also used by the filtered-only baseline).
+    pub smoother: Smoother,
+    /// Source of the constraint constants.
+    pub parameters: ParameterSource,
+    /// Metric of the inverse-kinematics projection (`project_then_smooth` only).
+    pub ik_metric: MetricKind,
+    /// The final position projection and the rate projections.
+    pub projection: ProjectionSettings,
+    /// Longest marker gap (frames) filled by a cubic spline before anything else; longer
+    /// gaps leave their frames empty and flagged (default 10).
+    pub max_gap_frames: usize,
+    /// Inverse dynamics.
+    pub invdyn: InvDynSettings,
+    /// `joint_angles` sequence: over the first and last `end_blend_s` seconds the result is
+    /// blended with the spline of the inverse-kinematics natural coordinates, then projected
+    /// (0: off). The weight of the latter is `end_blend_weight` at the trial's ends and falls
+    /// to 0 at `end_blend_s` (raised cosine).
+    pub end_blend_s: f64,
+    /// Weight of the natural-coordinate estimate at the trial's ends, 0–1 (default 0.5: the
+    /// mean of the two estimates).
+    pub end_blend_weight: f64,
+}
+
+impl Default for ProcessSettings {
+    fn default() -> Self {
+        ProcessSettings {
+            sequence: Sequence::JointAngles,
+            smoother: Smoother::Spline(SplineSettings {
+                order: DEFAULT_SPLINE_ORDER,
+                smoothing_factor: 1.0,
+                ..SplineSettings::default()
+            }),
+            parameters: ParameterSource::Model,
+            ik_metric: MetricKind::Markers {
+                regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+            },
+            projection: ProjectionSettings {
+                metric: MetricKind::Markers {
+                    regularization: projection::DEFAULT_MARKER_REGULARIZATION,
+                },
+                ..ProjectionSettings::default()
+            },
+            max_gap_frames: DEFAULT_MAX_GAP_FRAMES,
+            invdyn: InvDynSettings::default(),
+            end_blend_s: DEFAULT_END_BLEND_S,
+            end_blend_weight: DEFAULT_END_BLEND_WEIGHT,
+        }
+    }
+}
+
+/// Default [`ProcessSettings::max_gap_frames`], frames.
+pub const DEFAULT_MAX_GAP_FRAMES: usize = 10;
+
+/// Default [`ProcessSettings::end_blend_s`], s: measured over 144 synthetic trials
+/// (docs/ACCURACY.md, "The trial ends").
+pub const DEFAULT_END_BLEND_S: f64 = 0.1;
+
+/// Default [`ProcessSettings::end_blend_weight`] (docs/ACCURACY.md, "The trial ends").
+pub const DEFAULT_END_BLEND_WEIGHT: f64 = 0.5;
+
+/// Length of the end segments smoothed for the end blend ([`ProcessSettings::end_blend_s`]),
+/// s (at least 10 × the blend).
+pub const END_SEGMENT_S: f64 = 4.0;
+
+/// Default order m of the smoothing spline's penalty ∫(f⁽ᵐ⁾)² (a spline of degree 2m − 1):
+/// m = 5 measured best for joint loads (docs/ACCURACY.md).
+pub const DEFAULT_SPLINE_ORDER: usize = 5;
+
+impl ProcessSettings {
+    /// The paper's pipeline: Butterworth order 4 at `cutoff_hz`, filter then project, with
+    /// the given metric, parameters estimated, central differences.
+    pub fn paper(cutoff_hz: f64, metric: MetricKind) -> Self {
+        ProcessSettings {
+            sequence: Sequence::FilterThenProject,
+            smoother: Smoother::Butterworth {
+                filter: FilterSettings {
+                    cutoff: Cutoff::Hz(cutoff_hz),
+                    ..FilterSettings::default()
+                },
+                derivative: filter::Method::Central,
+            },
+            parameters: ParameterSource::Estimated,
+            projection: ProjectionSettings {
+                metric,
+                ..ProjectionSettings::default()
+            },
+            end_blend_s: 0.0,
+            ..ProcessSettings::default()
+        }
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        let e = |m: String| PipelineError::Settings(m);
+        match &self.smoother {
+            Smoother::Butterworth { filter, .. } => {
+                filter.validate().map_err(|x| e(x.to_string()))?
+            }
+            Smoother::Spline(s) => s.validate().map_err(e)?,
+        }
+        if !(0.0..=1.0).contains(&self.end_blend_weight) {
+            return Err(e(format!(
+                "end_blend_weight must be between 0 and 1, got {}",
+                self.end_blend_weight
+            )));
+        }
+        if !(self.end_blend_s.is_finite() && self.end_blend_s >= 0.0) {
+            return Err(e(format!(
+                "end_blend_s must be a finite number ≥ 0 s, got {}",
+                self.end_blend_s
+            )));
+        }
+        self.ik_metric.validate()?;
+        self.projection.validate()?;
+        self.invdyn.validate()?;
+        Ok(())
+    }
+
+    /// The minimum number of frames the smoother needs at `rate_hz`.
+    pub fn min_frames(&self, rate_hz: f64) -> usize {
+        match &self.smoother {
+            Smoother::Spline(_) => 5,
+            // what filtfilt itself requires; the padding does not depend on the cutoff, so an
+            // `auto` cutoff is sized with a nominal one (a design error is reported by the
+            // filtering itself)
+            Smoother::Butterworth { filter: f, .. } => {
+                let nominal = FilterSettings {
+                    cutoff: match f.cutoff {
+                        Cutoff::Auto => Cutoff::Hz(rate_hz / 4.0),
+                        c => c,
+                    },
+                    ..*f
+                };
+                nominal
+                    .design(rate_hz)
+                    .map(|bw| filter::filtfilt::min_frames(&bw, f.padtype, f.padlen))
+                    .unwrap_or(0)
+            }
+        }
+    }
+}

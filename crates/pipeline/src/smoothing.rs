@@ -1,0 +1,284 @@
+//! Smoothing and differentiation of frames × n arrays, channel by channel: the
+//! maximum-likelihood smoothing spline (positions, rates and accelerations from the spline
+//! itself) or the zero-phase Butterworth filter followed by finite differences.
+
+use crate::outcome::{ChannelSmoothing, Kinematics};
+use crate::settings::Smoother;
+use crate::PipelineError;
+use natcoord::Model;
+use rayon::prelude::*;
+
+pub(crate) fn coordinate_names(model: &Model) -> Vec<String> {
+    model
+        .bodies
+        .iter()
+        .flat_map(|b| {
+            natcoord::COORD_NAMES
+                .iter()
+                .map(move |c| format!("{}_{c}", b.name))
+        })
+        .collect()
+}
+
+/// Smooths every coordinate of `q` (frames × n): returns (q, q̇, q̈) and per-channel info.
+pub(crate) fn smooth_all(
+    q: &[f64],
+    n: usize,
+    dt: f64,
+    rate: f64,
+    smoother: &Smoother,
+    names: &[String],
+) -> Result<(Kinematics, Vec<ChannelSmoothing>), PipelineError> {
+    let mut r = smooth_blocks(&[q], n, dt, rate, smoother, names)?;
+    Ok(r.remove(0))
+}
+
+/// [`smooth_all`] of several blocks (each frames × n, each smoothed on its own) in one call:
+/// the spline's searches then share their lanes, and blocks of one length the gain tables of
+/// that length (each channel's result is the one [`smooth_all`] gives for its block alone).
+pub(crate) fn smooth_blocks(
+    blocks: &[&[f64]],
+    n: usize,
+    dt: f64,
+    rate: f64,
+    smoother: &Smoother,
+    names: &[String],
+) -> Result<Vec<(Kinematics, Vec<ChannelSmoothing>)>, PipelineError> {
+    let mut outs = Vec::with_capacity(blocks.len());
+    match smoother {
+        Smoother::Spline(s) => {
+            // the likelihood searches of `filter::smooth_lanes::LANES` channels at a time in
+            // SIMD lanes, the groups in parallel, the results written into the tables
+            for (b, (table, fits)) in filter::smooth_table_columns(blocks, n, dt, s)
+                .into_iter()
+                .enumerate()
+            {
+                let info = fits
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| match f {
+                        Some(f) => Ok(ChannelSmoothing {
+                            coordinate: names[k].clone(),
+                            value: f.log_lambda,
+                            noise_sd: Some(f.noise_sd),
+                        }),
+                        None => Err(PipelineError::TooShort {
+                            frames: blocks[b].len() / n,
+                            needed: 5,
+                            why: format!("coordinate {} has fewer than 5 finite samples", names[k]),
+                        }),
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                let kin = Kinematics {
+                    q: table.value,
+                    qd: table.rate,
+                    qdd: table.accel,
+                };
+                outs.push((kin, info));
+            }
+        }
+        Smoother::Butterworth {
+            filter: fs,
+            derivative,
+        } => {
+            // channel k of block b is entry b·n + k; rows are w = n (at least 1, to chunk by)
+            // wide
+            let w = n.max(1);
+            let channels: Vec<Vec<f64>> = blocks.iter().flat_map(|q| columns(q, n)).collect();
+            // each block filtered on its own (a channel error names the block's channel)
+            let mut filtered = Vec::with_capacity(channels.len());
+            for block in channels.chunks(w) {
+                filtered.extend(filter::filter_channels_parallel(block, rate, fs).map_err(
+                    |e| PipelineError::Filter {
+                        what: "coordinates".into(),
+                        source: e,
+                    },
+                )?);
+            }
+            for (b, fo) in filtered.chunks(w).enumerate() {
+                let frames = blocks[b].len() / w;
+                let signals: Vec<&[f64]> = fo.iter().map(|o| &o.signal[..]).collect();
+                let (qd, qdd) = derivatives(&signals, frames, dt, *derivative, names)?;
+                let kin = Kinematics {
+                    q: interleave(&signals, frames),
+                    qd,
+                    qdd,
+                };
+                let info = fo
+                    .iter()
+                    .enumerate()
+                    .map(|(k, o)| ChannelSmoothing {
+                        coordinate: names[k].clone(),
+                        value: o.cutoff_hz.unwrap_or(f64::NAN),
+                        noise_sd: None,
+                    })
+                    .collect();
+                outs.push((kin, info));
+            }
+        }
+    }
+    Ok(outs)
+}
+
+/// The n columns of `a` (frames × n, row-major), read row by row.
+pub(crate) fn columns(a: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let frames = a.len() / n.max(1);
+    let mut cols: Vec<Vec<f64>> = (0..n).map(|_| Vec::with_capacity(frames)).collect();
+    for row in a.chunks_exact(n.max(1)) {
+        for (c, v) in cols.iter_mut().zip(row) {
+            c.push(*v);
+        }
+    }
+    cols
+}
+
+/// Columns (each `frames` long) interleaved into a frames × columns.len() array, the rows in
+/// parallel (entries past a column's end stay NaN).
+pub(crate) fn interleave(cols: &[&[f64]], frames: usize) -> Vec<f64> {
+    let n = cols.len();
+    let mut out = vec![0.0; frames * n];
+    if n == 0 {
+        return out;
+    }
+    const ROWS: usize = 256;
+    out.par_chunks_mut(ROWS * n)
+        .enumerate()
+        .for_each(|(t, chunk)| {
+            for (r, row) in chunk.chunks_exact_mut(n).enumerate() {
+                let f = t * ROWS + r;
+                for (x, c) in row.iter_mut().zip(cols) {
+                    *x = c.get(f).copied().unwrap_or(f64::NAN);
+                }
+            }
+        });
+    out
+}
+
+/// First and second derivatives of the channels (channel k named `names[k]`, each `frames`
+/// long), by [`deriv_nan`], interleaved into frames × channels arrays.
+pub(crate) fn derivatives(
+    channels: &[&[f64]],
+    frames: usize,
+    dt: f64,
+    method: filter::Method,
+    names: &[String],
+) -> Result<(Vec<f64>, Vec<f64>), PipelineError> {
+    assert_eq!(channels.len(), names.len(), "one name per channel");
+    let (mut d1, mut d2) = (
+        Vec::with_capacity(channels.len()),
+        Vec::with_capacity(channels.len()),
+    );
+    for (x, name) in channels.iter().zip(names) {
+        d1.push(deriv_nan(x, dt, 1, method, name)?);
+        d2.push(deriv_nan(x, dt, 2, method, name)?);
+    }
+    Ok((
+        interleave(&slices(&d1), frames),
+        interleave(&slices(&d2), frames),
+    ))
+}
+
+/// Each vector as a slice.
+pub(crate) fn slices(v: &[Vec<f64>]) -> Vec<&[f64]> {
+    v.iter().map(|x| &x[..]).collect()
+}
+
+/// Derivative of a signal that may hold NaN runs: each finite segment separately.
+pub(crate) fn deriv_nan(
+    x: &[f64],
+    dt: f64,
+    order: usize,
+    method: filter::Method,
+    name: &str,
+) -> Result<Vec<f64>, PipelineError> {
+    let mut out = vec![f64::NAN; x.len()];
+    let mut k = 0;
+    while k < x.len() {
+        if !x[k].is_finite() {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < x.len() && x[k].is_finite() {
+            k += 1;
+        }
+        let seg = &x[start..k];
+        match filter::derivative(seg, dt, order, method) {
+            Ok(d) => out[start..k].copy_from_slice(&d),
+            Err(filter::FilterError::TooShortForStencil { .. }) => {} // stays NaN
+            Err(e) => {
+                return Err(PipelineError::Filter {
+                    what: format!("derivative of {name}"),
+                    source: e,
+                })
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Finite differences are exact for a quadratic (three-point central, second-order
+        /// one-sided ends): on every finite run of a signal with gaps, the first derivative is
+        /// b + 2ct and the second 2c (closed forms); runs too short for the stencil and the
+        /// gaps stay NaN.
+        #[test]
+        fn derivatives_of_a_quadratic_with_gaps_are_its_closed_forms(
+            a in -1.0f64..1.0,
+            b in -2.0f64..2.0,
+            c in -3.0f64..3.0,
+            mask in proptest::collection::vec(proptest::bool::weighted(0.85), 5..80),
+        ) {
+            let dt = 0.01;
+            let t = |k: usize| k as f64 * dt;
+            let x: Vec<f64> = mask
+                .iter()
+                .enumerate()
+                .map(|(k, &on)| if on { a + b * t(k) + c * t(k) * t(k) } else { f64::NAN })
+                .collect();
+            let d1 = deriv_nan(&x, dt, 1, filter::Method::Central, "x").expect("d1");
+            let d2 = deriv_nan(&x, dt, 2, filter::Method::Central, "x").expect("d2");
+            // the run containing each sample
+            let mut k = 0;
+            while k < x.len() {
+                let start = k;
+                while k < x.len() && x[k].is_finite() == x[start].is_finite() {
+                    k += 1;
+                }
+                let len = k - start;
+                for i in start..k {
+                    if !x[i].is_finite() || len < 3 {
+                        prop_assert!(d1[i].is_nan(), "d1[{i}] = {}", d1[i]);
+                    } else {
+                        prop_assert!((d1[i] - (b + 2.0 * c * t(i))).abs() < 1e-9, "d1[{i}]");
+                    }
+                    if !x[i].is_finite() || len < 4 {
+                        prop_assert!(d2[i].is_nan(), "d2[{i}] = {}", d2[i]);
+                    } else {
+                        prop_assert!((d2[i] - 2.0 * c).abs() < 1e-6, "d2[{i}] = {}", d2[i]);
+                    }
+                }
+            }
+        }
+
+        /// `interleave` undoes `columns` (frames × n, row-major, read back bit for bit).
+        #[test]
+        fn interleave_undoes_columns(
+            n in 1usize..7,
+            frames in 0usize..600,
+            seed in 0u64..1000,
+        ) {
+            let a: Vec<f64> = (0..frames * n)
+                .map(|i| ((i as u64 * 2654435761 + seed) % 1000) as f64 / 7.0)
+                .collect();
+            let cols = columns(&a, n);
+            prop_assert_eq!(cols.len(), n);
+            prop_assert_eq!(interleave(&slices(&cols), frames), a);
+        }
+    }
+}
