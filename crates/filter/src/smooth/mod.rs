@@ -330,7 +330,7 @@ pub(crate) mod tests {
 
     /// A polynomial of degree `deg` and its first two derivatives (closed forms).
     fn polynomial(deg: usize) -> impl Fn(f64) -> [f64; 3] {
-        let c = [0.3, -1.0, 0.5, 0.8, -0.4, 0.2, -0.1];
+        let c = [0.3, -1.0, 0.5, 0.8, -0.4, 0.2, -0.1, 0.05];
         move |t: f64| {
             let mut v = [0.0; 3];
             for (j, &cj) in c.iter().enumerate().take(deg + 1) {
@@ -358,20 +358,36 @@ pub(crate) mod tests {
             assert_eq!(st.validate(), Ok(()), "order {order}");
             // a polynomial of degree m − 1 is in the null space of ∫ (f⁽ᵐ⁾)²: reproduced
             // with its derivatives under heavy smoothing (log λ = 5; measured errors ≤
-            // 1.0e-6 in rate, 1.2e-5 in acceleration), which a lower order would smooth away
-            let f = polynomial(order - 1);
-            let y: Vec<f64> = (0..150).map(|k| f(k as f64 * dt)[0]).collect();
+            // 1.0e-6 in rate, 1.2e-5 in acceleration), while one of degree m, outside it,
+            // is smoothed away (measured acceleration errors 0.63 at m = 3, 0.16 at m = 7: the
+            // order is the one asked for)
             let fixed = SplineSettings {
                 log_lambda: Some(5.0),
                 ..st.clone()
             };
-            let s = smooth_spline(&y, dt, &fixed).expect("smoothed");
-            for k in 0..150 {
-                let [v, r, a] = f(k as f64 * dt);
-                assert!((s.value[k] - v).abs() < 1e-6, "m {order}, value at {k}");
-                assert!((s.rate[k] - r).abs() < 1e-5, "m {order}, rate at {k}");
-                assert!((s.accel[k] - a).abs() < 1e-4, "m {order}, accel at {k}");
-            }
+            let worst = |deg: usize| {
+                let f = polynomial(deg);
+                let y: Vec<f64> = (0..150).map(|k| f(k as f64 * dt)[0]).collect();
+                let s = smooth_spline(&y, dt, &fixed).expect("smoothed");
+                let mut e = [0.0f64; 3];
+                for k in 0..150 {
+                    let want = f(k as f64 * dt);
+                    for (e, (got, want)) in e
+                        .iter_mut()
+                        .zip([s.value[k], s.rate[k], s.accel[k]].iter().zip(want))
+                    {
+                        *e = e.max((got - want).abs());
+                    }
+                }
+                e
+            };
+            let [ev, er, ea] = worst(order - 1);
+            assert!(
+                ev < 1e-6 && er < 1e-5 && ea < 1e-4,
+                "m {order}: {ev:e} {er:e} {ea:e}"
+            );
+            let [_, _, ea] = worst(order);
+            assert!(ea > 1e-2, "m {order}: degree m reproduced too ({ea:e})");
             // a noisy sine with λ from the likelihood: the noise level recovered, the
             // positions within 3 noise standard deviations (measured ≤ 1.3 σ)
             let w = 2.0 * std::f64::consts::PI * 1.5;
