@@ -251,7 +251,7 @@ fn cutoff_and_order_select_butterworth_and_the_paper_sequence() {
     // Without the options: the library defaults.
     let out3 = dir.path().join("c");
     process(&out3, &[]).success();
-    let defaults = serde_json::to_value(cli::ProcessSettings::default()).expect("json");
+    let defaults = serde_json::to_value(pipeline::ProcessSettings::default()).expect("json");
     assert_eq!(report(&out3)["settings"], defaults);
 }
 
@@ -295,7 +295,7 @@ fn settings_file_reproduces_a_run() {
     assert_eq!(rd["settings"]["projection"]["metric"]["kind"], "mass");
     assert_eq!(
         rd["settings"]["smoother"],
-        serde_json::to_value(cli::ProcessSettings::default()).expect("json")["smoother"]
+        serde_json::to_value(pipeline::ProcessSettings::default()).expect("json")["smoother"]
     );
 }
 
