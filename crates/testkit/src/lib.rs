@@ -3,7 +3,7 @@
 //! normal dependency of the dev-only `kinecon-benches`); never published.
 //!
 //! - **Where things are:** [`shared()`] is the shared reference folder, `$KINECON_SHARED` or
-//!   else `../shared` beside the checkout; [`bench`] a file of its four-DOF benchmark
+//!   else `../shared` beside the checkout; [`bench()`] a file of its four-DOF benchmark
 //!   (`shared/bench/four_dof`); [`example_model_path`], [`model_json`] and [`model`] the
 //!   benchmark's model `examples/four_dof/model.json`.
 //! - **Readers of the references** (the independent truth the tests check against):

@@ -25,7 +25,7 @@ pub fn read_csv_with_gaps(path: &Path) -> Table {
     read_rows(path, |f, _, _| f.parse::<f64>().unwrap_or(f64::NAN))
 }
 
-/// [`read_csv`] of a file of the four-DOF benchmark ([`crate::bench`]).
+/// [`read_csv`] of a file of the four-DOF benchmark ([`crate::bench()`]).
 pub fn read_bench_csv(name: &str) -> Table {
     read_csv(&crate::bench(name))
 }

@@ -85,7 +85,7 @@ pub fn read_mot_file(path: &Path) -> Mot {
     }
 }
 
-/// A MOT of the four-DOF benchmark ([`crate::bench`]): (column labels, rows).
+/// A MOT of the four-DOF benchmark ([`crate::bench()`]): (column labels, rows).
 pub fn read_mot(name: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let m = read_mot_file(&crate::bench(name));
     (m.labels, m.rows)
