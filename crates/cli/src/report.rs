@@ -52,6 +52,20 @@ fn stats(x: &[f64]) -> Value {
     json!({"min": x[0], "median": x[x.len() / 2], "max": x[x.len() - 1]})
 }
 
+/// The spline's half-power frequencies (Hz, sorted) for the chosen log₁₀ λ
+/// (`filter::SplineSettings::half_power_hz`, docs/FILTER.md), the trial's frame step as Δt.
+fn half_powers(o: &Outcome, order: usize) -> Vec<f64> {
+    let dt = match o.time.as_slice() {
+        [a, b, ..] => b - a,
+        _ => return Vec::new(),
+    };
+    sorted_finite(
+        o.smoothing
+            .iter()
+            .filter_map(|c| filter::SplineSettings::half_power_hz(order, c.value, dt)),
+    )
+}
+
 /// The smoother in words, with what was chosen from the data.
 pub fn smoother_text(o: &Outcome) -> String {
     let values = sorted_finite(o.smoothing.iter().map(|c| c.value));
@@ -79,7 +93,7 @@ pub fn smoother_text(o: &Outcome) -> String {
             )
         }
         Smoother::Spline(s) => format!(
-            "smoothing spline of degree {} (penalty on the {}th derivative), maximum-likelihood λ ÷ {} {}, log10 λ {}",
+            "smoothing spline of degree {} (penalty on the {}th derivative), maximum-likelihood λ ÷ {} {}, log10 λ {}, half-power frequency {}",
             2 * s.order - 1,
             s.order,
             s.smoothing_factor,
@@ -88,7 +102,11 @@ pub fn smoother_text(o: &Outcome) -> String {
             } else {
                 "per signal"
             },
-            range("")
+            range(""),
+            match half_powers(o, s.order).as_slice() {
+                [] => String::from("n/a"),
+                h => format!("{:.1}–{:.1} Hz (median {:.1})", h[0], h[h.len() - 1], h[h.len() / 2]),
+            }
         ),
     }
 }
@@ -163,6 +181,7 @@ pub fn resolved_json(o: &Outcome) -> Value {
             "kind": "spline",
             "smoothing_factor": sp.smoothing_factor,
             "log10_lambda_chosen": stats(&values),
+            "half_power_hz": stats(&half_powers(o, sp.order)),
             "text": smoother_text(o),
         }),
     };

@@ -103,6 +103,21 @@ impl SplineSettings {
         (Self::MIN_ORDER..=Self::MAX_ORDER).contains(&self.order)
     }
 
+    /// The half-power frequency f_c (Hz) of the smoother of order m = `order` with log₁₀ λ =
+    /// `log_lambda` on samples `dt` seconds apart: away from the trial's ends and well below
+    /// the Nyquist frequency the spline is the Wiener filter of an m-fold integral of white
+    /// noise (spectral density q/ω^(2m)) observed in white noise of variance r (density r Δt),
+    /// whose gain is 1 / (1 + (ω/ω_c)^(2m)), ½ at ω_c = (λ/Δt)^(1/(2m)), f_c = ω_c / 2π — the
+    /// Butterworth-like cutoff a lab can compare with its own (docs/FILTER.md). `None` for a
+    /// non-finite λ (a constant signal) or a non-positive `dt`.
+    pub fn half_power_hz(order: usize, log_lambda: f64, dt: f64) -> Option<f64> {
+        if !(log_lambda.is_finite() && dt > 0.0 && order > 0) {
+            return None;
+        }
+        let log_omega = (log_lambda - dt.log10()) / (2 * order) as f64;
+        Some(10f64.powf(log_omega) / std::f64::consts::TAU)
+    }
+
     /// Checks the ranges: `order` from [`Self::MIN_ORDER`] to [`Self::MAX_ORDER`], an
     /// increasing finite `log_lambda_range`, a finite `log_lambda` if given, a finite
     /// positive `smoothing_factor`.
