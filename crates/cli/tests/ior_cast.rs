@@ -173,6 +173,8 @@ fn qualisys_c3d_calibrates_from_the_walk_and_processes_end_to_end() {
         .success();
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // a recorded trial of good markers: the outlier screening (issue 23) removes nothing
+    assert_eq!(report["outliers"]["samples"], 0, "{}", report["outliers"]);
     let sm = &report["summary"];
     let n = |k: &str| sm[k].as_u64().unwrap();
     // no gaps: every one of the 340 frames is fitted, converged and solved

@@ -170,6 +170,8 @@ fn walking2_c3d_calibrates_from_the_walk_and_processes_end_to_end() {
         .success();
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // a recorded trial of good markers: the outlier screening (issue 23) removes nothing
+    assert_eq!(report["outliers"]["samples"], 0, "{}", report["outliers"]);
     assert_eq!(
         report["settings"]["sequence"], "joint_angles",
         "the default ran"

@@ -5,6 +5,15 @@
 /// Errors of the pipeline (each names what went wrong).
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
+    /// The markers' distances on the model's bodies are not the model's: a misstated unit
+    /// (a factor near 10, 100, 1000) or a model that is not this subject's.
+    #[error("{}", scale_message(*ratio, *pairs))]
+    MarkerScale {
+        /// Median over the pairs of the trial's median distance over the model's.
+        ratio: f64,
+        /// Marker pairs on one body compared.
+        pairs: usize,
+    },
     /// Settings out of range.
     #[error("invalid settings: {0}")]
     Settings(String),
@@ -181,4 +190,29 @@ pub enum InputError {
         /// The column.
         column: String,
     },
+}
+
+/// The words of [`PipelineError::MarkerScale`]: the factor, and the unit it points to.
+fn scale_message(ratio: f64, pairs: usize) -> String {
+    let factor = if ratio >= 1.0 { ratio } else { 1.0 / ratio };
+    let likely = [(10.0, "ten"), (100.0, "a hundred"), (1000.0, "a thousand")]
+        .into_iter()
+        .find(|(f, _)| (factor / f - 1.0).abs() < 0.3);
+    let what = match (likely, ratio >= 1.0) {
+        (Some((_, w)), true) => format!(
+            "the coordinates look {w} times too large for the units the file declares \
+             (1000: millimetres read as metres; 100: centimetres as metres; 10: millimetres as \
+             centimetres) — correct the file's units"
+        ),
+        (Some((_, w)), false) => format!(
+            "the coordinates look {w} times too small for the units the file declares \
+             (1000: metres read as millimetres; 100: metres as centimetres; 10: centimetres \
+             as millimetres) — correct the file's units"
+        ),
+        (None, _) => "no unit explains it: is this the subject's model?".into(),
+    };
+    format!(
+        "the markers' distances on the model's bodies are {ratio:.4}× the model's (median over \
+         {pairs} marker pairs): {what}"
+    )
 }

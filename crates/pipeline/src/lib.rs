@@ -11,7 +11,9 @@
 //! 1. **Markers onto the model** ([`load_trial`], [`TrialInput::from_markers`],
 //!    [`ExternalForcesExt::from_table`]): the model's markers by name, in metres, time
 //!    rebuilt from the frame number and the rate; external forces by the model's force names.
-//! 2. **Gaps**: runs of at most `max_gap_frames` missing samples filled by a cubic spline;
+//! 2. **Screening and gaps**: a trial whose marker distances are off the model's by a unit
+//!    is refused; gross outliers (a marker far from every other marker of its body) become
+//!    gaps, reported (`outliers.rs`); runs of at most `max_gap_frames` missing samples filled by a cubic spline;
 //!    longer gaps leave their frames empty and flagged.
 //! 3. **Measured coordinates** per body from its markers, by least squares (eq. 19):
 //!    q_b = argmin Σ_k |m_k − n(c_k) ⊗ q_b|².
@@ -67,6 +69,7 @@ mod error;
 mod input;
 mod loads;
 mod outcome;
+mod outliers;
 mod process;
 mod progress;
 mod sequences;
@@ -82,9 +85,11 @@ pub use loads::{
     default_candidates, table_groups, AssignedBy, Contact, ForceRecord, LoadOptions, TWO_FEET_SHARE,
 };
 pub use outcome::{ChannelSmoothing, Kinematics, MarkerGaps, Outcome, ParameterReport, TrialInput};
+pub use outliers::{MarkerOutliers, UNIT_CHECK_MIN_DISTANCE_M, UNIT_RATIO_LIMIT};
 pub use process::{process, process_with};
 pub use progress::{Observer, Stage};
 pub use settings::{
-    ParameterSource, ProcessSettings, Sequence, Smoother, DEFAULT_END_BLEND_S,
-    DEFAULT_END_BLEND_WEIGHT, DEFAULT_MAX_GAP_FRAMES, DEFAULT_SPLINE_ORDER, END_SEGMENT_S,
+    OutlierSettings, ParameterSource, ProcessSettings, Sequence, Smoother, DEFAULT_END_BLEND_S,
+    DEFAULT_END_BLEND_WEIGHT, DEFAULT_MAX_GAP_FRAMES, DEFAULT_OUTLIER_FLOOR_M,
+    DEFAULT_OUTLIER_MAD_FACTOR, DEFAULT_SPLINE_ORDER, END_SEGMENT_S,
 };

@@ -92,6 +92,8 @@ pub struct Outcome {
     pub baseline_loads: TrialDynamics,
     /// Marker gaps.
     pub gaps: Vec<MarkerGaps>,
+    /// Marker samples removed as gross outliers (then treated as gaps), per marker.
+    pub outliers: Vec<crate::MarkerOutliers>,
     /// Frames without enough markers for every body (left empty).
     pub flagged_frames: Vec<usize>,
     /// Smoothing per coordinate.

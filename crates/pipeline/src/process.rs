@@ -54,9 +54,12 @@ pub fn process_with(
     check_input(model, input, settings)?;
     let n = model.n_coords();
 
-    // 1. Gaps: fill short runs per marker coordinate.
+    // 1. Screening (units, gross outliers as gaps), then gaps: short runs filled per marker.
     let frames = input.time.len();
-    let (markers, gaps) = fill_gaps(model, &input.markers, frames, settings.max_gap_frames);
+    let (screened, outliers) =
+        crate::outliers::screen_markers(model, &input.markers, frames, &settings.outliers)?;
+    let raw = screened.as_deref().unwrap_or(&input.markers);
+    let (markers, gaps) = fill_gaps(model, raw, frames, settings.max_gap_frames);
     laps.lap(Stage::Gaps);
 
     // Markers the model file leaves unplaced: local coordinates from this trial (eq. 19b).
@@ -125,6 +128,7 @@ pub fn process_with(
         loads,
         baseline_loads: base.loads,
         gaps,
+        outliers,
         flagged_frames: flagged,
         smoothing,
         timings,

@@ -103,7 +103,55 @@ pub struct ProcessSettings {
     /// Weight of the natural-coordinate estimate at the trial's ends, 0–1 (default 0.5: the
     /// mean of the two estimates).
     pub end_blend_weight: f64,
+    /// Gross-outlier screening of the markers (`pipeline::outliers` docs).
+    pub outliers: OutlierSettings,
 }
+
+/// Gross outliers among the markers: in a frame, a marker whose distance to every marker
+/// sharing a body with it is off that pair's median distance over the trial by more than
+/// τ = max(`floor_m`, `mad_factor` · 1.4826 · MAD) becomes a gap (reported).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct OutlierSettings {
+    /// Screen the markers (default true).
+    pub enabled: bool,
+    /// Smallest threshold τ, m (default [`DEFAULT_OUTLIER_FLOOR_M`]).
+    pub floor_m: f64,
+    /// τ in robust standard deviations (1.4826 · MAD) of the pair's distance (default
+    /// [`DEFAULT_OUTLIER_MAD_FACTOR`]).
+    pub mad_factor: f64,
+}
+
+impl Default for OutlierSettings {
+    fn default() -> Self {
+        OutlierSettings {
+            enabled: true,
+            floor_m: DEFAULT_OUTLIER_FLOOR_M,
+            mad_factor: DEFAULT_OUTLIER_MAD_FACTOR,
+        }
+    }
+}
+
+impl OutlierSettings {
+    /// Checks the ranges: `floor_m` and `mad_factor` finite and positive.
+    pub fn validate(&self) -> Result<(), PipelineError> {
+        for (name, v) in [("floor_m", self.floor_m), ("mad_factor", self.mad_factor)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PipelineError::Settings(format!(
+                    "outliers.{name} must be a finite number > 0, got {v}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Default [`OutlierSettings::floor_m`], m: 5 cm, above the soft-tissue motion of a marker
+/// against its segment's others in gait (1–3 cm), far below a ghost or swapped marker.
+pub const DEFAULT_OUTLIER_FLOOR_M: f64 = 0.05;
+
+/// Default [`OutlierSettings::mad_factor`]: 10 robust standard deviations.
+pub const DEFAULT_OUTLIER_MAD_FACTOR: f64 = 10.0;
 
 impl Default for ProcessSettings {
     fn default() -> Self {
@@ -129,6 +177,7 @@ impl Default for ProcessSettings {
             invdyn: InvDynSettings::default(),
             end_blend_s: DEFAULT_END_BLEND_S,
             end_blend_weight: DEFAULT_END_BLEND_WEIGHT,
+            outliers: OutlierSettings::default(),
         }
     }
 }
@@ -195,6 +244,7 @@ impl ProcessSettings {
                 self.end_blend_s
             )));
         }
+        self.outliers.validate()?;
         self.ik_metric.validate()?;
         self.projection.validate()?;
         self.invdyn.validate()?;

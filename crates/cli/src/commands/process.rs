@@ -436,7 +436,10 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
     progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
     let t_process = Instant::now();
     let outcome = pipeline::process_with(&read.model, &read.loaded.input, &read.settings, progress)
-        .map_err(cli::io::flat)
+        .map_err(|e| {
+            let units = read.loaded.markers.trial.units.as_str();
+            anyhow::anyhow!("{e}{}", likely_unit(&e, units))
+        })
         .with_context(|| format!("processing {}", args.markers.display()))?;
     // wall time of the whole processing (its stages overlap: the filtered-only branch runs
     // beside the corrected one)
@@ -876,6 +879,11 @@ impl Outputs<'_> {
                 "flagged_frames": outcome.flagged_frames,
                 "flagged_reasons": self.flag_reasons,
             },
+            "outliers": {
+                "settings": outcome.settings.outliers,
+                "markers": outcome.outliers,
+                "samples": outcome.outliers.iter().map(|o| o.frames.len()).sum::<usize>(),
+            },
             "summary": cli::report::summary_json(outcome),
             "notes": read.notes,
             "warnings": loaded.warnings,
@@ -919,6 +927,55 @@ fn force_line(r: &pipeline::ForceRecord) -> String {
     format!("{} → {} ({why})", r.group, r.body)
 }
 
+/// For a trial refused at the wrong scale, the unit its numbers are likely in, given the
+/// unit the file declares (`m`, `cm`, `mm`); empty otherwise.
+fn likely_unit(e: &pipeline::PipelineError, declared: &str) -> String {
+    let pipeline::PipelineError::MarkerScale { ratio, .. } = e else {
+        return String::new();
+    };
+    let scale = |u: &str| match u {
+        "m" => Some(1.0),
+        "cm" => Some(0.01),
+        "mm" => Some(0.001),
+        _ => None,
+    };
+    let Some(d) = scale(declared) else {
+        return String::new();
+    };
+    ["m", "cm", "mm"]
+        .into_iter()
+        .find(|u| scale(u).is_some_and(|s| ((d / ratio) / s - 1.0).abs() < 0.3 && *u != declared))
+        .map(|u| format!(". The file declares {declared}; its numbers look like {u}"))
+        .unwrap_or_default()
+}
+
+/// The outliers line of the summary (empty when there were none): each marker with its
+/// first frames (1-based, as the files number them).
+fn outliers_line(o: &pipeline::Outcome) -> String {
+    if o.outliers.is_empty() {
+        return String::new();
+    }
+    let total: usize = o.outliers.iter().map(|m| m.frames.len()).sum();
+    let each: Vec<String> = o
+        .outliers
+        .iter()
+        .map(|m| {
+            let shown: Vec<String> = m
+                .frames
+                .iter()
+                .take(5)
+                .map(|k| (k + 1).to_string())
+                .collect();
+            let more = if m.frames.len() > 5 { ", …" } else { "" };
+            format!("{} frame(s) {}{more}", m.marker, shown.join(", "))
+        })
+        .collect();
+    format!(
+        "outliers: {total} marker sample(s) far from every other marker of their body, treated as gaps: {} (report.json: outliers)\n",
+        each.join("; ")
+    )
+}
+
 /// The short summary printed on stdout.
 pub fn summary(p: &Processed, out: &Path) -> String {
     let o = &p.outcome;
@@ -939,6 +996,7 @@ pub fn summary(p: &Processed, out: &Path) -> String {
         "gaps: {filled} marker frame(s) filled over {gappy} marker(s); {} frame(s) flagged (left empty)\n",
         o.flagged_frames.len()
     );
+    s += &outliers_line(o);
     let sm = cli::report::summary_json(o);
     s += &format!(
         "projection: {}/{} frames converged (at most {} iterations), max |C| {:.2e} → {:.2e}\n",
