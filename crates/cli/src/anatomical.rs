@@ -147,16 +147,6 @@ pub struct Cycles {
 }
 
 /// The side of a body by OpenSim's suffix.
-fn side_of(name: &str) -> Option<gait::Side> {
-    if name.ends_with("_r") {
-        Some(gait::Side::Right)
-    } else if name.ends_with("_l") {
-        Some(gait::Side::Left)
-    } else {
-        None
-    }
-}
-
 /// Events from the vertical force (along −gravity) of every force series applied to a
 /// body named `…_r` or `…_l` (threshold 20 N, `gait::ForceEventSettings`) — or, when they
 /// make no whole cycle, from the foot markers (Zeni et al. 2008; each event records its
@@ -179,7 +169,7 @@ pub fn cycles(
     let feet: Vec<(gait::Side, &invdyn::ExternalForceSeries, Vec<f64>)> = forces
         .iter()
         .filter_map(|f| {
-            let side = side_of(&model.bodies().get(f.body)?.name)?;
+            let side = gait::Side::of_name(&model.bodies().get(f.body)?.name)?;
             let fz = f
                 .force
                 .iter()
@@ -258,7 +248,7 @@ pub fn cycles(
     for (k, tab) in tables.iter().enumerate() {
         for (c, col) in tab.columns.iter().enumerate() {
             let joint = col.rsplit_once('_').map_or(col.as_str(), |(j, _)| j);
-            let mut side = side_of(joint);
+            let mut side = gait::Side::of_name(joint);
             if let Some(Some(left)) = (k == 0).then(|| mirrored[c].as_ref()) {
                 channels.push(gait::Channel {
                     name: &names[k][c],
@@ -316,8 +306,10 @@ fn marker_events(
         .iter()
         .filter(|j| j.anatomy == gait::Anatomy::Ankle)
     {
-        let (Some(side), Some(f)) = (side_of(&j.name), model.anatomical_frame(j.child, &qref))
-        else {
+        let (Some(side), Some(f)) = (
+            gait::Side::of_name(&j.name),
+            model.anatomical_frame(j.child, &qref),
+        ) else {
             continue;
         };
         let along = |m: usize| nalgebra::Vector3::from(pos[m]).dot(&f.column(0));

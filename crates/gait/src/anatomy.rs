@@ -128,13 +128,10 @@ pub fn anatomical_joints(model: &Model) -> Vec<AnatomicalJoint> {
             } else {
                 Anatomy::Other
             };
-            let suffix = |s: &str| j.name.ends_with(s) || child.ends_with(s);
-            let side = if suffix("_r") {
-                JointSide::Right
-            } else if suffix("_l") {
-                JointSide::Left
-            } else {
-                JointSide::Central
+            let side = match crate::Side::of_name(&j.name).or(crate::Side::of_name(child)) {
+                Some(crate::Side::Right) => JointSide::Right,
+                Some(crate::Side::Left) => JointSide::Left,
+                None => JointSide::Central,
             };
             let dof = match j.kind {
                 JointKind::Revolute => 1,

@@ -47,6 +47,18 @@ impl Side {
     /// Both sides, left first.
     pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
 
+    /// The side an OpenSim-style name ends with: `…_r` right, `…_l` left, else `None`
+    /// (`calcn_r`, `hip_l`; the one rule for joints, bodies and force series).
+    pub fn of_name(name: &str) -> Option<Side> {
+        if name.ends_with("_r") {
+            Some(Side::Right)
+        } else if name.ends_with("_l") {
+            Some(Side::Left)
+        } else {
+            None
+        }
+    }
+
     /// `left` or `right` (as serialised).
     pub fn as_str(self) -> &'static str {
         match self {
