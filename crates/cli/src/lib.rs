@@ -12,5 +12,6 @@ pub mod anatomical;
 pub mod gait_bench;
 pub mod gait_plots;
 pub mod io;
+pub mod output_set;
 pub mod plots;
 pub mod report;

@@ -196,25 +196,34 @@ fn bad_files_fail_cleanly_naming_the_file() {
 #[test]
 fn convert_refuses_to_overwrite_its_input() {
     let dir = tempfile::tempdir().unwrap();
-    // a C3D whose output TRC name would be the input itself is impossible (extensions
-    // differ), so check the guard through a symlinked output directory holding a file
-    // named like the output that is the input's hard link
     let input = dir.path().join("w.c3d");
     std::fs::copy(real("opensim-core/walking2.c3d"), &input).unwrap();
+    // the output folder is replaced as a whole: the folder holding the input is refused
+    kinecon()
+        .arg("convert")
+        .arg(&input)
+        .arg("--out")
+        .arg(dir.path())
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("w.c3d"))
+        .stderr(predicate::str::contains("inside"));
+    // a folder holding other files (here a hard link of the input named like the output)
+    // is no kinecon set: refused, nothing replaced
     let out = dir.path().join("out");
     std::fs::create_dir(&out).unwrap();
     std::fs::hard_link(&input, out.join("w.trc")).ok();
-    // hard links are distinct paths: the guard compares resolved paths, so this writes
-    // out/w.trc (a new file replaces the link, the input is untouched)
     kinecon()
         .arg("convert")
         .arg(&input)
         .arg("--out")
         .arg(&out)
         .assert()
-        .success();
+        .failure()
+        .stderr(predicate::str::contains("w.trc"));
     assert_eq!(
         std::fs::read(&input).unwrap(),
         std::fs::read(real("opensim-core/walking2.c3d")).unwrap()
     );
+    assert!(!dir.path().join("w.trc").exists());
 }

@@ -118,6 +118,13 @@ fn subject(args: &Args, trial: &Path) -> anyhow::Result<(Subject, Vec<String>)> 
 
 /// Runs `kinecon calibrate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let shown = args.out.clone();
+    run_shown(args, &shown)
+}
+
+/// Runs `kinecon calibrate`, naming the model file `shown` on screen (`kinecon gait` writes
+/// it into the staging folder of its set).
+pub fn run_shown(args: Args, shown: &std::path::Path) -> anyhow::Result<()> {
     let template = Template::from_file(&args.template)?;
     let (trial_path, from_trial) = match (&args.static_trial, &args.from_trial) {
         (Some(p), None) => (p.clone(), false),
@@ -169,7 +176,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!(
         "kinecon calibrate: {} → {}",
         trial_path.display(),
-        args.out.display()
+        shown.display()
     );
     Ok(())
 }

@@ -88,9 +88,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.threshold.is_finite() && args.threshold >= 0.0) {
         bail!("--threshold must be a non-negative number");
     }
+    // the TRC and the MOT are one set
+    let set = cli::output_set::OutputSet::begin("convert", &args.out, &[input])?;
     let trial = c3d::read(input)?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let stem = input
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -98,23 +98,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     let mut markers = trial.markers.clone();
     markers.labels = unique_labels(&markers.labels);
-    let trc_path = args.out.join(format!("{stem}.trc"));
+    let trc_path = set.path(format!("{stem}.trc"));
     write_guarded(&trc_path, input, |p| formats::trc::write(p, &markers))?;
-    println!(
+    let mut lines = Vec::new();
+    lines.push(format!(
         "{}: {} markers, {} frames at {} Hz, {}",
-        trc_path.display(),
+        set.published(&trc_path).display(),
         markers.labels.len(),
         markers.n_frames,
         markers.rate_hz,
         markers.units
-    );
+    ));
     for (i, (new, old)) in markers.labels.iter().zip(&trial.markers.labels).enumerate() {
         if new != old {
-            println!(
+            lines.push(format!(
                 "  point {} `{old}` ({}) written as `{new}` (duplicated label)",
                 i + 1,
                 trial.descriptions.get(i).map_or("", |s| s.as_str())
-            );
+            ));
         }
     }
 
@@ -128,24 +129,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             baseline,
         };
         let (table, offsets) = c3d::forces_table(&trial, &opts, &input.display().to_string())?;
-        let mot_path = args.out.join(format!("{stem}_forces.mot"));
+        let mot_path = set.path(format!("{stem}_forces.mot"));
         write_guarded(&mot_path, input, |p| formats::mot::write(p, &table))?;
-        println!(
+        lines.push(format!(
             "{}: {} platform(s), {} samples at {} Hz (threshold {} N)",
-            mot_path.display(),
+            set.published(&mot_path).display(),
             trial.platforms.len(),
             table.n_rows(),
             trial.analog_rate_hz,
             args.threshold
-        );
+        ));
         for o in offsets.iter().filter(|o| o.how != "none") {
-            println!("  {}", offset_line(o));
+            lines.push(format!("  {}", offset_line(o)));
         }
     } else if args.baseline.is_some() {
-        println!("note: no force platforms; --baseline ignored");
+        lines.push("note: no force platforms; --baseline ignored".to_string());
     }
     for (k, t) in &trial.skipped_platforms {
-        println!("note: force platform {k} has TYPE {t}; only TYPE 2 and 4 are converted");
+        lines.push(format!(
+            "note: force platform {k} has TYPE {t}; only TYPE 2 and 4 are converted"
+        ));
+    }
+    set.commit()?;
+    for l in lines {
+        println!("{l}");
     }
     Ok(())
 }

@@ -31,15 +31,20 @@ pub struct Args {
 
 /// Runs `kinecon demo`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // `DIR/` with its `input/` is one set: the inputs are generated into the staging folder
+    // and processed there
+    let set = cli::output_set::OutputSet::begin("demo", &args.out, &[])?;
+    let place = super::process::Place::of(&set);
     let input = args.out.join("input");
-    std::fs::create_dir_all(&input)
+    let input_dir = place.actual(&input);
+    std::fs::create_dir_all(&input_dir)
         .with_context(|| format!("cannot create the output directory {}", input.display()))?;
 
     // The synthetic inputs and the truth, exactly as `kinecon synth` writes them.
     println!(
         "kinecon demo: the four-DOF reference (SPEC motion, 201 frames at 100 Hz) with σ = {NOISE_MM} mm marker noise (seed {SEED})"
     );
-    super::synth::run(super::synth::Args {
+    let synth_args = super::synth::Args {
         command: None,
         out: Some(input.clone()),
         noise_mm: NOISE_MM,
@@ -47,10 +52,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         rate: None,
         duration: None,
         motion: None,
-    })
-    .context("writing the synthetic inputs")?;
+    };
+    let written = super::synth::write_reference(&synth_args, &input_dir)
+        .context("writing the synthetic inputs")?;
+    super::synth::print_reference(&written, &input);
     let model_path = input.join("model.json");
-    cli::io::write_text(&model_path, synth::FOUR_DOF_MODEL_JSON, &[])?;
+    cli::io::write_text(&place.actual(&model_path), synth::FOUR_DOF_MODEL_JSON, &[])?;
     println!("  {}", model_path.display());
 
     let pargs = super::process::Args {
@@ -80,7 +87,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         moments_in: None,
         mass: None,
     };
-    let p = super::process::execute(&pargs)?;
+    let p = super::process::execute_in(&pargs, &place)?;
+    if p.comparison.is_none() {
+        bail!("internal: no comparison against the truth");
+    }
+    set.commit()?;
     for w in &p.warnings {
         eprintln!("warning: {w}");
     }

@@ -147,23 +147,37 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let pargs: Vec<super::process::Args> = (0..args.trials.len())
         .map(|k| process_args(&args, &model, k, &dirs[k]))
         .collect::<anyhow::Result<_>>()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
-    super::calibrate::run(super::calibrate::Args {
-        template: args.template.clone(),
-        static_trial: args.static_trial.clone(),
-        from_trial: args.from_trial.then(|| args.trials[0].clone()),
-        mass: args.mass,
-        height: args.height,
-        sex: args.sex,
-        subject: args.subject.clone(),
-        out: model.clone(),
-    })
+    // the model and every trial's folder are one set
+    let inputs: Vec<&Path> = args
+        .trials
+        .iter()
+        .chain(&args.forces)
+        .chain(&args.external_loads)
+        .chain(args.static_trial.iter())
+        .chain([&args.template])
+        .map(|p| p.as_path())
+        .collect();
+    let set = cli::output_set::OutputSet::begin("gait", &args.out, &inputs)?;
+    let place = super::process::Place::of(&set);
+    super::calibrate::run_shown(
+        super::calibrate::Args {
+            template: args.template.clone(),
+            static_trial: args.static_trial.clone(),
+            from_trial: args.from_trial.then(|| args.trials[0].clone()),
+            mass: args.mass,
+            height: args.height,
+            sex: args.sex,
+            subject: args.subject.clone(),
+            out: place.actual(&model),
+        },
+        &model,
+    )
     .context("calibration")?;
     for (k, p) in pargs.into_iter().enumerate() {
         println!();
         let trial = args.trials[k].display().to_string();
-        super::process::run(p).with_context(|| format!("trial {trial}"))?;
+        let r = super::process::execute_in(&p, &place).with_context(|| format!("trial {trial}"))?;
+        super::process::print_run(r, &p);
     }
-    Ok(())
+    set.commit()
 }

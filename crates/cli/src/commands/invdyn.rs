@@ -49,6 +49,11 @@ fn parse_null_space(s: &str) -> Result<NullSpaceMethod, String> {
 
 /// Runs `kinecon invdyn`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut inputs: Vec<&Path> = vec![&args.model, &args.kinematics];
+    if let Some(f) = &args.forces {
+        inputs.push(f);
+    }
+    let set = cli::output_set::OutputSet::begin("invdyn", &args.out, &inputs)?;
     let model = cli::io::read_model(&args.model)?;
     let (time, kin) = cli::io::read_kinematics(&args.kinematics, &model)?;
     if time.is_empty() {
@@ -81,16 +86,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .and_then(|id| id.solve(&kin.q, &kin.qd, &kin.qdd, &loads))
         .with_context(|| format!("inverse dynamics of {}", args.kinematics.display()))?;
 
-    let mut inputs: Vec<&Path> = vec![&args.model, &args.kinematics];
-    if let Some(f) = &args.forces {
-        inputs.push(f);
-    }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create the output directory {}", args.out.display()))?;
-    let p_loads = args.out.join("joint_loads.csv");
+    let p_loads = set.path("joint_loads.csv");
     cli::io::write_loads_csv(&p_loads, &model, &time, &dynamics, &inputs)?;
-    let p_res = args.out.join("residuals.csv");
+    let p_res = set.path("residuals.csv");
     write_residuals(&p_res, &time, &dynamics, &inputs)?;
+    let (p_loads, p_res) = (set.published(&p_loads), set.published(&p_res));
+    set.commit()?;
 
     let solved = dynamics
         .statuses()

@@ -402,27 +402,8 @@ fn timed<T>(
     Ok(r)
 }
 
-/// Runs `process` without printing: reads, processes, writes every output.
-pub fn execute(args: &Args) -> anyhow::Result<Processed> {
-    let progress = Progress::new(args.quiet, 5);
-    let r = execute_inner(args, &progress);
-    progress.finish();
-    r
-}
-
-fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> {
-    // The worker threads start now, while the settings and the model are read, instead of
-    // at the first parallel step (an error only means the pool exists already).
-    let _ = rayon::ThreadPoolBuilder::new().build_global();
-    if !(args.trim_s.is_finite() && args.trim_s >= 0.0) {
-        bail!("--trim-s must be a finite number ≥ 0 (got {})", args.trim_s);
-    }
-    let mut io_timings = Vec::new();
-    progress.stage("reading inputs");
-    let mut read = read_inputs(args, &mut io_timings)?;
-    progress.done();
-
-    // Inputs the outputs must never replace.
+/// The input files of a run (what the outputs must never replace).
+pub fn input_paths(args: &Args) -> Vec<PathBuf> {
     let mut input_paths: Vec<PathBuf> = vec![args.model.clone(), args.markers.clone()];
     input_paths.extend(args.forces.iter().cloned());
     input_paths.extend(args.external_loads.iter().cloned());
@@ -431,6 +412,103 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         input_paths.push(d.join("truth_natural.csv"));
         input_paths.push(d.join("truth_loads.csv"));
     }
+    input_paths
+}
+
+/// Where a run inside an output set ([`cli::output_set::OutputSet`]) writes: a path under
+/// `target` (the set's folder as named in the report and on screen) is written, or read,
+/// at the same place under `staging` (where the set is being written).
+#[derive(Debug, Clone)]
+pub struct Place {
+    /// The staging folder of the set.
+    pub staging: PathBuf,
+    /// The set's folder, as named.
+    pub target: PathBuf,
+}
+
+impl Place {
+    /// The place of a set being written.
+    pub fn of(set: &cli::output_set::OutputSet) -> Place {
+        Place {
+            staging: set.dir().to_path_buf(),
+            target: set.target().to_path_buf(),
+        }
+    }
+
+    /// Where `named` (a path under the set's folder) is in the staging folder.
+    pub fn actual(&self, named: &Path) -> PathBuf {
+        match named.strip_prefix(&self.target) {
+            Ok(rel) if rel.as_os_str().is_empty() => self.staging.clone(),
+            Ok(rel) => self.staging.join(rel),
+            Err(_) => named.to_path_buf(),
+        }
+    }
+
+    /// The name of `staged` (a path in the staging folder) once the set is committed.
+    pub fn named(&self, staged: &Path) -> PathBuf {
+        cli::output_set::publish(staged, &self.staging, &self.target)
+    }
+
+    /// `text` with the staging folder's name replaced by the set's.
+    fn rename(&self, text: &str) -> String {
+        text.replace(
+            &self.staging.display().to_string(),
+            &self.target.display().to_string(),
+        )
+    }
+}
+
+/// The arguments with every input read from where it is (see [`Place::actual`]).
+fn read_args(args: &Args, place: &Place) -> Args {
+    let mut a = args.clone();
+    a.model = place.actual(&args.model);
+    a.markers = place.actual(&args.markers);
+    a.forces = args.forces.as_deref().map(|p| place.actual(p));
+    a.external_loads = args.external_loads.as_deref().map(|p| place.actual(p));
+    a.settings = args.settings.as_deref().map(|p| place.actual(p));
+    a.truth = args.truth.as_deref().map(|p| place.actual(p));
+    a.out = place.actual(&args.out);
+    a
+}
+
+/// Runs `process` without printing: checks the inputs against `--out`, reads, processes,
+/// and writes every output into `--out` as one set ([`cli::output_set::OutputSet`]).
+pub fn execute(args: &Args) -> anyhow::Result<Processed> {
+    let inputs = input_paths(args);
+    let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+    let set = cli::output_set::OutputSet::begin("process", &args.out, &inputs)?;
+    let p = execute_in(args, &Place::of(&set))?;
+    set.commit()?;
+    Ok(p)
+}
+
+/// Runs `process` into a set that is being written (no lock of its own): the outputs go to
+/// `place.actual(args.out)`, the inputs under the set's folder are read from the staging
+/// folder, and the report and the summary name every path as it will be once committed.
+pub fn execute_in(args: &Args, place: &Place) -> anyhow::Result<Processed> {
+    let progress = Progress::new(args.quiet, 5);
+    let r = execute_inner(args, place, &progress);
+    progress.finish();
+    r
+}
+
+fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Result<Processed> {
+    // The worker threads start now, while the settings and the model are read, instead of
+    // at the first parallel step (an error only means the pool exists already).
+    let _ = rayon::ThreadPoolBuilder::new().build_global();
+    if !(args.trim_s.is_finite() && args.trim_s >= 0.0) {
+        bail!("--trim-s must be a finite number ≥ 0 (got {})", args.trim_s);
+    }
+    let rargs = read_args(args, place);
+    let mut io_timings = Vec::new();
+    progress.stage("reading inputs");
+    let mut read = read_inputs(&rargs, &mut io_timings)?;
+    read.notes = read.notes.iter().map(|n| place.rename(n)).collect();
+    read.origin = read.origin.iter().map(|n| place.rename(n)).collect();
+    progress.done();
+
+    // Inputs the outputs must never replace.
+    let input_paths = input_paths(&rargs);
     let inputs: Vec<&Path> = input_paths.iter().map(|p| p.as_path()).collect();
 
     progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
@@ -473,16 +551,18 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         anatomical: &anatomical,
         cycles: &cycles,
         flag_reasons: &flag_reasons,
+        dir: &rargs.out,
     };
     let written = out.write(spare, &mut io_timings)?;
     progress.done();
 
     progress.stage("report");
     let t_report = Instant::now();
-    let mut outputs = written.files;
-    let report_path = args.out.join("report.json");
-    outputs.push(report_path.clone());
-    let report = out.report_json(written.comparison.as_ref(), &outputs, &io_timings);
+    let mut outputs: Vec<PathBuf> = written.files.iter().map(|f| place.named(f)).collect();
+    let report_path = rargs.out.join("report.json");
+    outputs.push(place.named(&report_path));
+    let mut report = out.report_json(written.comparison.as_ref(), &outputs, &io_timings);
+    rename_strings(&mut report, place);
     // Pretty-printed, except the per-frame columns (last key), which stay on one line each
     // block so that long trials keep a small, readable file.
     let (head, end) = cli::report::pretty_around(&report, "frames")?;
@@ -495,11 +575,40 @@ fn execute_inner(args: &Args, progress: &Progress) -> anyhow::Result<Processed> 
         comparison: written.comparison,
         outputs,
         notes: read.notes,
-        warnings: read.loaded.warnings.clone(),
-        forces: read.loaded.forces.iter().map(force_line).collect(),
+        warnings: read
+            .loaded
+            .warnings
+            .iter()
+            .map(|w| place.rename(w))
+            .collect(),
+        forces: read
+            .loaded
+            .forces
+            .iter()
+            .map(|f| place.rename(&force_line(f)))
+            .collect(),
         header: read.header,
         timings: io_timings,
     })
+}
+
+/// Every string of `v` with the staging folder's name replaced by the set's (the report
+/// names the files where they are once committed).
+fn rename_strings(v: &mut serde_json::Value, place: &Place) {
+    if place.staging == place.target {
+        return;
+    }
+    match v {
+        serde_json::Value::String(s) => {
+            let r = place.rename(s);
+            if r != *s {
+                *s = r;
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| rename_strings(x, place)),
+        serde_json::Value::Object(o) => o.values_mut().for_each(|x| rename_strings(x, place)),
+        _ => {}
+    }
 }
 
 /// What `process` read: the settings (and where each came from), the model, the trial and
@@ -633,6 +742,8 @@ struct Outputs<'a> {
     cycles: &'a Result<cli::anatomical::Cycles, String>,
     /// Why the flagged frames are flagged (runs of frames).
     flag_reasons: &'a [serde_json::Value],
+    /// The folder the files are written into.
+    dir: &'a Path,
 }
 
 /// What the writing phase gave: the comparison with the truth, the files written and the
@@ -651,7 +762,7 @@ impl Outputs<'_> {
         spare: Vec<[f64; 3]>,
         io_timings: &mut Vec<(String, f64)>,
     ) -> anyhow::Result<Written> {
-        let (out, outcome) = (&self.args.out, self.outcome);
+        let (out, outcome) = (self.dir, self.outcome);
         let fo = out.join("filtered_only");
         for d in [out, &fo] {
             std::fs::create_dir_all(d)
@@ -729,7 +840,7 @@ impl Outputs<'_> {
     /// `markers_corrected.trc`: the model's markers of the corrected kinematics, in the
     /// units, rate and frame numbers of the marker file.
     fn write_trc(&self, spare: Vec<[f64; 3]>) -> anyhow::Result<Vec<PathBuf>> {
-        let trc_path = self.args.out.join("markers_corrected.trc");
+        let trc_path = self.dir.join("markers_corrected.trc");
         let trial = &self.read.loaded.markers.trial;
         formats::ensure_not_input(&trc_path, self.inputs)?;
         // computed on a pool thread (see `on_pool`), written from this one
@@ -772,7 +883,7 @@ impl Outputs<'_> {
 
     /// `frames.csv`: the per-frame report.
     fn write_frames(&self) -> anyhow::Result<Vec<PathBuf>> {
-        let frames_path = self.args.out.join("frames.csv");
+        let frames_path = self.dir.join("frames.csv");
         let header = cli::report::frames_header();
         cli::io::write_csv_rows(
             &frames_path,
@@ -790,7 +901,7 @@ impl Outputs<'_> {
             return Ok((Vec::new(), 0.0));
         }
         let t = Instant::now();
-        let plot_dir = self.args.out.join("plots");
+        let plot_dir = self.dir.join("plots");
         let files = on_pool(|| {
             cli::plots::write_plots(
                 &plot_dir,
@@ -979,6 +1090,12 @@ pub fn summary(p: &Processed, out: &Path) -> String {
 /// Runs `kinecon process`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let p = execute(&args)?;
+    print_run(p, &args);
+    Ok(())
+}
+
+/// Prints a run's notes, warnings and summary.
+pub fn print_run(p: Processed, args: &Args) {
     for n in &p.notes {
         eprintln!("note: {n}");
     }
@@ -989,5 +1106,4 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // The command ends here: the trial's arrays are left to the kernel, which reclaims them
     // with the process, instead of being freed one by one first.
     std::mem::forget(p);
-    Ok(())
 }

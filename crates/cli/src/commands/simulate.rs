@@ -191,6 +191,13 @@ fn write_table(path: &Path, labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::R
 
 /// Runs `kinecon simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let inputs: Vec<&Path> = [Some(&args.model), Some(&args.torques)]
+        .into_iter()
+        .chain([args.forces.as_ref(), args.initial.as_ref()])
+        .flatten()
+        .map(|p| p.as_path())
+        .collect();
+    let set = cli::output_set::OutputSet::begin("simulate", &args.out, &inputs)?;
     let model = Model::from_file(&args.model)?;
     let tt = formats::csv::read(&args.torques)
         .with_context(|| format!("reading {}", args.torques.display()))?;
@@ -215,10 +222,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let sim = driven::simulate_with(&model, &torques, &forces, &q0, &qd0, &settings)?;
     let seconds = clock.elapsed().as_secs_f64();
 
-    let out = &args.out;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("cannot create the output directory {}", out.display()))?;
-    write_tables(out, &model, &sim)?;
+    write_tables(set.dir(), &model, &sim)?;
     let angle_joints: Vec<&str> = driven::angle_drivers(&model)
         .iter()
         .map(|d| model.joints()[d.joint].name.as_str())
@@ -237,7 +241,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "wall_seconds": seconds,
     });
     let text = serde_json::to_string_pretty(&report)?;
-    let p = out.join("report.json");
+    let p = set.path("report.json");
     formats::write_atomic(&p, |w| {
         w.write_all(text.as_bytes())
             .map_err(|source| formats::FormatError::Io {
@@ -246,6 +250,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 source,
             })
     })?;
+    set.commit()?;
     println!(
         "kinecon simulate: {} steps of {} s to t = {} s ({}), max|C| {:.1e}, max|C_q q̇| {:.1e} → {}",
         sim.steps,
@@ -254,7 +259,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         stabilization.name(),
         sim.drift.max_position,
         sim.drift.max_velocity,
-        out.display()
+        args.out.display()
     );
     Ok(())
 }

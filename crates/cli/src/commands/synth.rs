@@ -76,6 +76,33 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let Some(out) = args.out.clone() else {
         bail!("--out is required");
     };
+    let inputs: Vec<&Path> = args.motion.iter().map(|p| p.as_path()).collect();
+    let set = cli::output_set::OutputSet::begin("synth", &out, &inputs)?;
+    let files = write_reference(&args, set.dir())?;
+    set.commit()?;
+    print_reference(&files, &out);
+    Ok(())
+}
+
+/// What [`write_reference`] wrote: the summary line and the files' names.
+pub struct Written {
+    /// `kinecon synth: ... → ` (the folder is appended when printed).
+    pub line: String,
+    /// The files, in the order printed.
+    pub files: [&'static str; 6],
+}
+
+/// Prints what [`write_reference`] wrote, naming the files under `shown`.
+pub fn print_reference(w: &Written, shown: &Path) {
+    println!("{}{}", w.line, shown.display());
+    for name in w.files {
+        println!("  {}", shown.join(name).display());
+    }
+}
+
+/// Generates the reference trial of `args` and writes its files into the folder `out`
+/// (inside an output set being written: no set of its own).
+pub fn write_reference(args: &Args, out: &Path) -> anyhow::Result<Written> {
     let mut motion = match &args.motion {
         Some(p) => Motion::from_file(p)?,
         None => Motion::default(),
@@ -105,7 +132,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect();
     let noisy_mm = synth::add_noise(&true_mm, args.noise_mm, args.seed)?;
 
-    let out = &out;
     std::fs::create_dir_all(out)
         .with_context(|| format!("cannot create the output directory {}", out.display()))?;
     let path = |name: &str| out.join(name);
@@ -123,27 +149,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     write_forces_mot(&path("external_forces.mot"), &reference)?;
     write_truth(out, &model, &reference, &dynamics)?;
 
-    println!(
-        "kinecon synth: {} frames at {} Hz ({} s), {} markers, noise σ = {} mm (seed {}) → {}",
-        time.len(),
-        motion.rate_hz,
-        motion.duration_s,
-        reference.marker_names.len(),
-        args.noise_mm,
-        args.seed,
-        out.display()
-    );
-    for name in [
-        "markers_noisy.trc",
-        "markers_true.trc",
-        "external_forces.mot",
-        "truth_natural.csv",
-        "truth_loads.csv",
-        "truth_joints.csv",
-    ] {
-        println!("  {}", path(name).display());
-    }
-    Ok(())
+    Ok(Written {
+        line: format!(
+            "kinecon synth: {} frames at {} Hz ({} s), {} markers, noise σ = {} mm (seed {}) → ",
+            time.len(),
+            motion.rate_hz,
+            motion.duration_s,
+            reference.marker_names.len(),
+            args.noise_mm,
+            args.seed,
+        ),
+        files: [
+            "markers_noisy.trc",
+            "markers_true.trc",
+            "external_forces.mot",
+            "truth_natural.csv",
+            "truth_loads.csv",
+            "truth_joints.csv",
+        ],
+    })
 }
 
 /// The applied force in OpenSim's external-loads layout (force N, point m).
