@@ -132,6 +132,15 @@ fn a_previous_set_survives_a_run_refused_after_it_started() {
     let e = stderr(&o);
     assert!(e.contains("report.json") && e.contains("inside"), "{e}");
     assert_eq!(beside(dir.path(), "out"), Vec::<String>::new());
+    // refused while reading, after the set began (a --truth folder without the truth):
+    // the staging folder and the lock are gone, the previous set unchanged
+    let empty = dir.path().join("no_truth");
+    std::fs::create_dir(&empty).expect("mkdir");
+    let o = process(&out, &["--truth", empty.to_str().expect("utf-8")]);
+    assert!(!o.status.success(), "a missing truth must be refused");
+    assert!(stderr(&o).contains("no_truth"), "{}", stderr(&o));
+    assert!(snapshot(&out) == before, "the previous set changed");
+    assert_eq!(beside(dir.path(), "out"), Vec::<String>::new());
 }
 
 #[test]
@@ -321,4 +330,84 @@ fn two_runs_at_once_on_one_out_one_is_refused() {
     );
     assert_one_set(&out);
     assert_eq!(beside(dir.path(), "out"), Vec::<String>::new());
+}
+
+#[test]
+fn demo_is_one_set_with_its_inputs() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("demo");
+    let o = kinecon()
+        .args(["demo", "--quiet", "--out"])
+        .arg(&out)
+        .output()
+        .expect("demo");
+    ok(&o);
+    assert_one_set(&out);
+    let files = marker_files(&out);
+    for f in ["input/model.json", "input/markers_noisy.trc", "report.json"] {
+        assert!(
+            files.iter().any(|x| x == f),
+            "{f} not in the set: {files:?}"
+        );
+    }
+    // the report names the inputs where they are once committed, not the staging folder
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).expect("report"))
+            .expect("json");
+    let model = Path::new(r["inputs"]["model"].as_str().expect("model path"));
+    assert_eq!(model, out.join("input/model.json"));
+    for (f, bytes) in snapshot(&out) {
+        let text = String::from_utf8_lossy(&bytes);
+        assert!(
+            !text.contains("kinecon-staging"),
+            "{f} names the staging folder"
+        );
+    }
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("kinecon-staging"));
+    assert_eq!(beside(dir.path(), "demo"), Vec::<String>::new());
+}
+
+#[test]
+fn gait_is_one_set_a_failing_trial_leaves_the_previous_one() {
+    let data = common::shared().join("data/real/opensim-models_Gait2392");
+    let template =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/subject01/template.json");
+    if !data.join("subject01_walk1.trc").exists() {
+        eprintln!("skipped: {} not found", data.display());
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let out = dir.path().join("gait");
+    let gait = |trials: &[&Path], mass: &str| {
+        let mut c = kinecon();
+        c.args(["gait", "--quiet", "--no-plots", "--template"])
+            .arg(&template)
+            .arg("--static")
+            .arg(data.join("subject01_static.trc"));
+        for t in trials {
+            c.arg("--trial").arg(t);
+            c.arg("--forces").arg(data.join("subject01_walk1_grf.mot"));
+        }
+        c.args(["--mass", mass, "--out"])
+            .arg(&out)
+            .output()
+            .expect("gait")
+    };
+    let walk = data.join("subject01_walk1.trc");
+    ok(&gait(&[&walk], "72.6"));
+    assert_one_set(&out);
+    assert!(marker_files(&out).iter().any(|f| f == "model.json"));
+    assert!(marker_files(&out)
+        .iter()
+        .any(|f| f == "subject01_walk1/kinematics.csv"));
+    let before = snapshot(&out);
+    // a second trial without the template's markers (the four-DOF benchmark's): the run
+    // fails after the model and the first trial are written into the staging folder
+    let other = dir.path().join("other.trc");
+    std::fs::copy(bench("markers_noisy_3mm.trc"), &other).expect("copy");
+    let o = gait(&[&walk, &other], "80");
+    assert!(!o.status.success(), "the second trial must fail");
+    assert!(stderr(&o).contains("other.trc"), "{}", stderr(&o));
+    assert!(snapshot(&out) == before, "the previous set changed");
+    assert_eq!(beside(dir.path(), "gait"), Vec::<String>::new());
 }

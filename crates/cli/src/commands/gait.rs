@@ -5,8 +5,9 @@
 //!
 //! Layout of `--out DIR`: `DIR/model.json` (the subject's model, as `kinecon calibrate`
 //! writes it) and `DIR/<trial>/` per trial (`<trial>` the trial file's name without its
-//! extension; everything `kinecon process` writes). Every argument is checked, and every
-//! input read, before anything is written.
+//! extension; everything `kinecon process` writes). Every argument is checked before
+//! anything is written; the whole of `DIR` (the model and every trial's folder) is one set
+//! (`cli::output_set`): a trial that fails leaves the previous `DIR` as it was.
 
 use anyhow::{bail, Context};
 use clap::Parser;

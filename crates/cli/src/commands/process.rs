@@ -10,8 +10,9 @@
 //! (`cli::report`) and `plots/*.svg` (`cli::plots`); with a model whose bodies carry
 //! anatomical frames also `joint_angles.csv`, `joint_moments.csv`, `joint_moments_Nm.csv`,
 //! `joint_powers.csv` and, cut at the gait events, `gait_cycles.csv` and the gait panels
-//! (`cli::anatomical`). Every file is written whole (temporary file + rename) and never over
-//! an input.
+//! (`cli::anatomical`). The folder is written as one set (`cli::output_set`: every check
+//! first, a lock, a staging folder put in place of `--out` once every file is written); no
+//! input may lie inside it.
 //!
 //! Settings: `ProcessSettings::default()`, or the file given by `--settings`, then the
 //! options given on the command line on top (`--cutoff-hz`/`--order` select the Butterworth
