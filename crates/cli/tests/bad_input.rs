@@ -424,7 +424,8 @@ fn digest(p: &Path) -> Vec<u8> {
 #[test]
 fn inputs_are_never_modified_or_overwritten() {
     let dir = tempfile::tempdir().expect("tempdir");
-    // Inputs copied into the output directory itself, one named like an output.
+    // Inputs copied into the output directory itself: the folder is replaced as a whole,
+    // so the run is refused before anything is written.
     let out = dir.path().join("run");
     std::fs::create_dir_all(&out).expect("mkdir");
     let m = out.join("model.json");
@@ -434,10 +435,12 @@ fn inputs_are_never_modified_or_overwritten() {
     let mot = out.join("forces.mot");
     std::fs::copy(bench("external_forces.mot"), &mot).expect("copy");
     let before: Vec<Vec<u8>> = [&m, &trc, &mot].iter().map(|p| digest(p)).collect();
-    process(&m, &trc, Some(&mot), &out, &[]).success();
+    fails_cleanly(process(&m, &trc, Some(&mot), &out, &[]))
+        .stderr(predicate::str::contains("lies inside --out"))
+        .stderr(predicate::str::contains("model.json"));
     let after: Vec<Vec<u8>> = [&m, &trc, &mot].iter().map(|p| digest(p)).collect();
     assert_eq!(before, after);
-    assert!(out.join("kinematics.csv").exists());
+    assert!(!out.join("kinematics.csv").exists());
 
     // A model file that sits where report.json would go is refused, not replaced.
     let out2 = dir.path().join("run2");

@@ -395,11 +395,6 @@ fn gait_is_one_set_a_failing_trial_leaves_the_previous_one() {
     };
     let walk = data.join("subject01_walk1.trc");
     ok(&gait(&[&walk], "72.6"));
-    assert_one_set(&out);
-    assert!(marker_files(&out).iter().any(|f| f == "model.json"));
-    assert!(marker_files(&out)
-        .iter()
-        .any(|f| f == "subject01_walk1/kinematics.csv"));
     let before = snapshot(&out);
     // a second trial without the template's markers (the four-DOF benchmark's): the run
     // fails after the model and the first trial are written into the staging folder
@@ -410,4 +405,10 @@ fn gait_is_one_set_a_failing_trial_leaves_the_previous_one() {
     assert!(stderr(&o).contains("other.trc"), "{}", stderr(&o));
     assert!(snapshot(&out) == before, "the previous set changed");
     assert_eq!(beside(dir.path(), "gait"), Vec::<String>::new());
+    // the model and every trial's folder are the one set
+    assert_one_set(&out);
+    assert!(marker_files(&out).iter().any(|f| f == "model.json"));
+    assert!(marker_files(&out)
+        .iter()
+        .any(|f| f == "subject01_walk1/kinematics.csv"));
 }

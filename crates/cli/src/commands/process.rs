@@ -425,6 +425,9 @@ pub struct Place {
     pub staging: PathBuf,
     /// The set's folder, as named.
     pub target: PathBuf,
+    /// Whether inputs may lie inside the set (written into it by the same run: `demo`'s
+    /// inputs, `gait`'s model); otherwise every input is read where it is named.
+    pub inputs_in_set: bool,
 }
 
 impl Place {
@@ -433,6 +436,7 @@ impl Place {
         Place {
             staging: set.dir().to_path_buf(),
             target: set.target().to_path_buf(),
+            inputs_in_set: true,
         }
     }
 
@@ -462,13 +466,16 @@ impl Place {
 /// The arguments with every input read from where it is (see [`Place::actual`]).
 fn read_args(args: &Args, place: &Place) -> Args {
     let mut a = args.clone();
+    a.out = place.actual(&args.out);
+    if !place.inputs_in_set {
+        return a;
+    }
     a.model = place.actual(&args.model);
     a.markers = place.actual(&args.markers);
     a.forces = args.forces.as_deref().map(|p| place.actual(p));
     a.external_loads = args.external_loads.as_deref().map(|p| place.actual(p));
     a.settings = args.settings.as_deref().map(|p| place.actual(p));
     a.truth = args.truth.as_deref().map(|p| place.actual(p));
-    a.out = place.actual(&args.out);
     a
 }
 
@@ -478,7 +485,12 @@ pub fn execute(args: &Args) -> anyhow::Result<Processed> {
     let inputs = input_paths(args);
     let inputs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
     let set = cli::output_set::OutputSet::begin("process", &args.out, &inputs)?;
-    let p = execute_in(args, &Place::of(&set))?;
+    // no input lies inside the set (checked by `begin`): each is read where it is named
+    let place = Place {
+        inputs_in_set: false,
+        ..Place::of(&set)
+    };
+    let p = execute_in(args, &place)?;
     set.commit()?;
     Ok(p)
 }
