@@ -192,6 +192,8 @@ impl OutputSet {
         let prefixes = [
             format!(".{name}.kinecon-staging-"),
             format!(".{name}.kinecon-old-"),
+            format!(".{name}.kinecon-lock.stale-"),
+            format!(".{name}.kinecon-lock-new-"),
         ];
         let entries = std::fs::read_dir(parent)
             .with_context(|| format!("cannot list {}", parent.display()))?;
@@ -341,14 +343,19 @@ fn check_replaceable(out: &Path, target: &Path) -> anyhow::Result<()> {
 fn take_lock(lock: &Path, target: &Path, started: u64) -> anyhow::Result<()> {
     let me = std::process::id();
     let content = format!("{me} {started} {}\n", utc(started));
+    let mut unreadable = None;
     for _ in 0..8 {
         if create_with(lock, &content)? {
             return Ok(());
         }
         let (pid, text) = read_lock(lock);
         let Some(pid) = pid else {
-            continue; // removed meanwhile, or still being written
+            // removed meanwhile, or (a file system without hard links) still being written
+            unreadable = std::fs::symlink_metadata(lock).is_ok().then_some(text);
+            std::thread::sleep(std::time::Duration::from_millis(25));
+            continue;
         };
+        unreadable = None;
         if pid != me && alive(pid) {
             let since = text.split_whitespace().nth(2).unwrap_or("?").to_string();
             bail!(
@@ -379,6 +386,15 @@ fn take_lock(lock: &Path, target: &Path, started: u64) -> anyhow::Result<()> {
             lock.display()
         );
     }
+    if let Some(text) = unreadable {
+        bail!(
+            "the lock {} of {} names no process id (it holds {:?}): remove it if no kinecon \
+             run is writing the folder",
+            lock.display(),
+            target.display(),
+            text.chars().take(60).collect::<String>()
+        );
+    }
     bail!(
         "cannot take the lock {} of {} (it keeps changing: another kinecon run?)",
         lock.display(),
@@ -390,8 +406,11 @@ fn take_lock(lock: &Path, target: &Path, started: u64) -> anyhow::Result<()> {
 /// moment the file appears: written aside, then linked); false if it exists.
 fn create_with(path: &Path, content: &str) -> anyhow::Result<bool> {
     let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    // `.NAME.kinecon-lock-new-*.tmp`: a leftover of this target's (`remove_leftovers`)
+    let prefix = format!("{name}-new-");
     let mut tmp = tempfile::Builder::new()
-        .prefix(".kinecon-lock-")
+        .prefix(&prefix)
         .suffix(".tmp")
         .tempfile_in(dir)
         .with_context(|| format!("cannot create the lock {}", path.display()))?;

@@ -191,6 +191,20 @@ fn a_live_lock_refuses_a_run_and_a_stale_one_is_removed() {
     assert!(!out.exists(), "nothing written");
     assert!(lock.exists(), "the holder's lock is kept");
 
+    // a lock that names no pid is not taken over: the error names the file
+    std::fs::write(&lock, "not a pid\n").expect("lock");
+    let o = process(&out, &["--no-plots"]);
+    assert!(
+        !o.status.success(),
+        "an unreadable lock must refuse the run"
+    );
+    let e = stderr(&o);
+    assert!(
+        e.contains(&lock.display().to_string()) && e.contains("names no process id"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing written");
+
     let dead = dead_pid();
     std::fs::write(&lock, format!("{dead} 0 1970-01-01T00:00:00Z\n")).expect("lock");
     let o = process(&out, &["--no-plots"]);
@@ -216,6 +230,8 @@ fn leftovers_of_a_killed_run_are_removed_and_reported() {
     let tmps = [
         out.join(".kinecon-x.tmp"),
         out.join("filtered_only/.kinecon-y.tmp"),
+        // a lock being created when the run was killed
+        dir.path().join(".out.kinecon-lock-new-abc123.tmp"),
     ];
     for t in &tmps {
         std::fs::write(t, "partial").expect("write");
