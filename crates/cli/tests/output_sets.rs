@@ -428,3 +428,70 @@ fn gait_is_one_set_a_failing_trial_leaves_the_previous_one() {
         .iter()
         .any(|f| f == "subject01_walk1/kinematics.csv"));
 }
+
+#[test]
+fn synth_invdyn_simulate_and_convert_write_sets() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let run = |args: &[&std::ffi::OsStr]| {
+        let o = kinecon().args(args).output().expect("run");
+        ok(&o);
+    };
+    let p = |p: &Path| p.as_os_str().to_owned();
+    let s = |s: &str| std::ffi::OsString::from(s);
+    let synth = dir.path().join("synth");
+    run(&[&s("synth"), &s("--out"), &p(&synth)]);
+    let invdyn = dir.path().join("invdyn");
+    run(&[
+        &s("invdyn"),
+        &s("--model"),
+        &p(&model_path()),
+        &s("--kinematics"),
+        &p(&bench("truth_natural.csv")),
+        &s("--forces"),
+        &p(&bench("external_forces.mot")),
+        &s("--out"),
+        &p(&invdyn),
+    ]);
+    let simulate = dir.path().join("simulate");
+    run(&[
+        &s("simulate"),
+        &s("--model"),
+        &p(&model_path()),
+        &s("--torques"),
+        &p(&bench("truth_loads.csv")),
+        &s("--forces"),
+        &p(&bench("external_forces.mot")),
+        &s("--initial"),
+        &p(&bench("truth_natural.csv")),
+        &s("--out"),
+        &p(&simulate),
+    ]);
+    let mut sets = vec![(synth, "synth"), (invdyn, "invdyn"), (simulate, "simulate")];
+    let c3d = common::shared().join("data/real/opensim-core/walking2.c3d");
+    if c3d.exists() {
+        let convert = dir.path().join("convert");
+        run(&[&s("convert"), &p(&c3d), &s("--out"), &p(&convert)]);
+        sets.push((convert, "convert"));
+    }
+    for (d, command) in &sets {
+        assert_one_set(d);
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(MARKER)).expect("marker"))
+                .expect("json");
+        assert_eq!(m["kinecon"]["command"], *command);
+        assert!(!marker_files(d).is_empty(), "{command}: an empty set");
+    }
+    assert_eq!(
+        std::fs::read_dir(dir.path())
+            .expect("list")
+            .filter(|e| e
+                .as_ref()
+                .expect("entry")
+                .file_name()
+                .to_string_lossy()
+                .starts_with('.'))
+            .count(),
+        0,
+        "no lock or staging folder left"
+    );
+}
