@@ -39,6 +39,9 @@ enum Command {
     /// Calibrate a template on the subject and process every walking trial with the gait
     /// outputs (joint angles, moments and powers), one folder per trial.
     Gait(commands::gait::Args),
+    /// Process a database of trials from a CSV manifest, trials in parallel, with a
+    /// summary.csv.
+    Batch(commands::batch::Args),
 }
 
 /// glibc's allocator keeps what the program frees instead of handing it back to the kernel
@@ -76,6 +79,7 @@ fn main() -> std::process::ExitCode {
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Calibrate(a) => commands::calibrate::run(a),
         Command::Gait(a) => commands::gait::run(a),
+        Command::Batch(a) => commands::batch::run(a),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -125,6 +125,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// Runs `kinecon calibrate`, naming the model file `shown` on screen (`kinecon gait` writes
 /// it into the staging folder of its set).
 pub fn run_shown(args: Args, shown: &std::path::Path) -> anyhow::Result<()> {
+    print!("{}", calibrate_to(&args, shown)?);
+    Ok(())
+}
+
+/// Calibrates and writes the model file, returning what `kinecon calibrate` prints (the
+/// model file named `shown`) instead of printing it.
+pub fn calibrate_to(args: &Args, shown: &std::path::Path) -> anyhow::Result<String> {
     let template = Template::from_file(&args.template)?;
     let (trial_path, from_trial) = match (&args.static_trial, &args.from_trial) {
         (Some(p), None) => (p.clone(), false),
@@ -132,7 +139,7 @@ pub fn run_shown(args: Args, shown: &std::path::Path) -> anyhow::Result<()> {
         _ => bail!("give one of --static and --from-trial"),
     };
     let file = pipeline::read_markers(&trial_path).map_err(cli::io::flat)?;
-    let (subject, sources) = subject(&args, &trial_path)?;
+    let (subject, sources) = subject(args, &trial_path)?;
     let context = || {
         format!(
             "calibrating {} on {}",
@@ -163,22 +170,23 @@ pub fn run_shown(args: Args, shown: &std::path::Path) -> anyhow::Result<()> {
                 })
         },
     )?;
+    let mut text = String::new();
     for s in &sources {
-        println!("{s}");
+        text += &format!("{s}\n");
     }
     if let Some(a) = &average {
-        print!("{}", average_table(a));
+        text += &average_table(a);
     }
     let frames = average
         .as_ref()
         .map_or(file.trial.n_frames, |a| a.frames_averaged);
-    print!("{}", report_table(&c.report, frames));
-    println!(
-        "kinecon calibrate: {} → {}",
+    text += &report_table(&c.report, frames);
+    text += &format!(
+        "kinecon calibrate: {} → {}\n",
         trial_path.display(),
         shown.display()
     );
-    Ok(())
+    Ok(text)
 }
 
 /// The averaging of `--from-trial`: frames, reference frame, each segment's length and each

@@ -124,6 +124,12 @@ fn process_args(
 
 /// Runs `kinecon gait`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // the command ends here: the trials' arrays are left to the kernel (as `process` does)
+    execute(&args, true).map(std::mem::forget)
+}
+
+/// Runs `kinecon gait` (printing what it prints when `show`), returning every trial's run.
+pub fn execute(args: &Args, show: bool) -> anyhow::Result<Vec<super::process::Processed>> {
     if !args.forces.is_empty() && args.forces.len() != args.trials.len() {
         bail!(
             "{} --forces for {} --trial: give one force file per trial, in the trials' order",
@@ -142,11 +148,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             bail!("{}: no such file", p.display());
         }
     }
-    let dirs = trial_dirs(&args)?;
+    let dirs = trial_dirs(args)?;
     let model = args.out.join("model.json");
     // the process arguments of every trial, checked before anything is written
     let pargs: Vec<super::process::Args> = (0..args.trials.len())
-        .map(|k| process_args(&args, &model, k, &dirs[k]))
+        .map(|k| process_args(args, &model, k, &dirs[k]))
         .collect::<anyhow::Result<_>>()?;
     // the model and every trial's folder are one set
     let inputs: Vec<&Path> = args
@@ -160,8 +166,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect();
     let set = cli::output_set::OutputSet::begin("gait", &args.out, &inputs)?;
     let place = super::process::Place::of(&set);
-    super::calibrate::run_shown(
-        super::calibrate::Args {
+    let shown = super::calibrate::calibrate_to(
+        &super::calibrate::Args {
             template: args.template.clone(),
             static_trial: args.static_trial.clone(),
             from_trial: args.from_trial.then(|| args.trials[0].clone()),
@@ -174,11 +180,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &model,
     )
     .context("calibration")?;
+    if show {
+        print!("{shown}");
+    }
+    let mut runs = Vec::with_capacity(pargs.len());
     for (k, p) in pargs.into_iter().enumerate() {
-        println!();
         let trial = args.trials[k].display().to_string();
         let r = super::process::execute_in(&p, &place).with_context(|| format!("trial {trial}"))?;
-        super::process::print_run(r, &p);
+        if show {
+            println!();
+            super::process::print_summary(&r, &p);
+        }
+        runs.push(r);
     }
-    set.commit()
+    set.commit()?;
+    Ok(runs)
 }

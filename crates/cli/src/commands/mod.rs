@@ -1,5 +1,6 @@
 //! One module per sub-command; each exposes `Args` (clap) and `run(Args) -> anyhow::Result<()>`.
 
+pub mod batch;
 pub mod calibrate;
 pub mod convert;
 pub mod demo;

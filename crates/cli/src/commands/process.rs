@@ -1158,6 +1158,17 @@ pub fn summary(p: &Processed, out: &Path) -> String {
     s
 }
 
+/// Prints a run's notes and warnings (stderr) and its summary (stdout).
+pub fn print_summary(p: &Processed, args: &Args) {
+    for n in &p.notes {
+        eprintln!("note: {n}");
+    }
+    for w in &p.warnings {
+        eprintln!("warning: {w}");
+    }
+    print!("{}", summary(p, &args.out));
+}
+
 /// Runs `kinecon process`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let p = execute(&args)?;
@@ -1167,13 +1178,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// Prints a run's notes, warnings and summary.
 pub fn print_run(p: Processed, args: &Args) {
-    for n in &p.notes {
-        eprintln!("note: {n}");
-    }
-    for w in &p.warnings {
-        eprintln!("warning: {w}");
-    }
-    print!("{}", summary(&p, &args.out));
+    print_summary(&p, args);
     // The command ends here: the trial's arrays are left to the kernel, which reclaims them
     // with the process, instead of being freed one by one first.
     std::mem::forget(p);
