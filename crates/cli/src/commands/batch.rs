@@ -9,7 +9,8 @@
 //!   (`model.json` and one folder for the trial);
 //! * optional `forces`, `external_loads`, `mass`, and any option of `kinecon process` by its
 //!   name (`cutoff_hz` or `cutoff-hz`, `sequence`, `settings`, `baseline`, `no_plots`, …; a
-//!   flag takes `true`/`false`); an empty cell is "not given".
+//!   flag takes `true`/`false`, a repeatable option (`subject`, `platform_bodies`) its values
+//!   separated by `;`); an empty cell is "not given".
 //!
 //! Relative paths are relative to the manifest's folder. Every row is checked (columns,
 //! names, files, options as `kinecon process` parses them) before any trial runs; an unknown
@@ -65,6 +66,10 @@ const OWN: [&str; 9] = [
 
 /// `process` options whose value is a path (resolved against the manifest's folder).
 const PATH_OPTIONS: [&str; 4] = ["forces", "external_loads", "settings", "truth"];
+
+/// Options given several times on a command line: `;`-separated in one cell
+/// (`subject`: `leg_length=0.92;knee_width=0.105`).
+const REPEATED: [&str; 2] = ["subject", "platform_bodies"];
 
 /// `process` options that are flags.
 const FLAGS: [&str; 1] = ["no_plots"];
@@ -184,6 +189,12 @@ fn push_option(
             "true" | "1" | "yes" => line.push(flag.into()),
             "false" | "0" | "no" => {}
             _ => return Err(format!("{key}: `{value}` is not true or false")),
+        }
+        return Ok(());
+    }
+    if REPEATED.contains(&key) {
+        for item in value.split(';').map(str::trim).filter(|v| !v.is_empty()) {
+            line.extend([flag.clone().into(), item.into()]);
         }
         return Ok(());
     }
@@ -321,7 +332,7 @@ struct Outcome {
     wall_s: f64,
 }
 
-/// RMS over the solved frames of the force magnitude of the model's joints to the ground
+/// RMS over the solved frames (finite loads) of the force magnitude of the model's joints to the ground
 /// that have six degrees of freedom (a free joint's reaction is the residual force the
 /// measured external loads leave unexplained); `None` when the model has none.
 fn residual_rms(o: &pipeline::Outcome) -> Option<f64> {
@@ -341,8 +352,11 @@ fn residual_rms(o: &pipeline::Outcome) -> Option<f64> {
         if let Some(f) = o.loads.frame(k) {
             for &j in &free {
                 let v = f.joints[j].force;
-                sum += v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                n += 1;
+                let m2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                if m2.is_finite() {
+                    sum += m2;
+                    n += 1;
+                }
             }
         }
     }
