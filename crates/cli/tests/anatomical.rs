@@ -154,11 +154,10 @@ fn subject01_angles_and_moments_read_as_opensims() {
 }
 
 /// The pelvis residual force (the ground–pelvis joint's reaction: what the measured ground
-/// reactions leave unexplained) over OpenSim's ID span 0.5–2.5 s, RMS of its magnitude,
-/// against OpenSim's own (`pelvis_t{x,y,z}_force` of id.sto, ground axes: 41.9 N, 5.9 % of
-/// body weight; the reference's README gives 43.2 N from id_body_forces.sto): no larger than
-/// 1.2 × OpenSim's (measured: 42.0 N, with the automatic plate assignment used here and with
-/// the ExternalLoads XML alike).
+/// reactions leave unexplained), RMS of its magnitude over OpenSim's whole ID span
+/// (0.492–2.492 s, its 126 rows), against OpenSim's own (`pelvis_t{x,y,z}_force` of id.sto,
+/// ground axes; 43.2 N, 6.1 % of body weight, as the reference's README states): issue 21 §7
+/// asks that kinecon's not exceed it (measured: 41.7 N over the 120 frames in the span).
 fn pelvis_residual_as_opensims(out: &Path, id: &formats::Table) {
     let rms = |v: &[[f64; 3]]| {
         (v.iter()
@@ -170,20 +169,18 @@ fn pelvis_residual_as_opensims(out: &Path, id: &formats::Table) {
     let t_id = id.column("time").expect("time");
     let comp = |c: &str| id.column(&format!("pelvis_t{c}_force")).expect(c);
     let (x, y, z) = (comp("x"), comp("y"), comp("z"));
-    let theirs: Vec<[f64; 3]> = (0..t_id.len())
-        .filter(|&k| (0.5..=2.5).contains(&t_id[k]))
-        .map(|k| [x[k], y[k], z[k]])
-        .collect();
+    let theirs: Vec<[f64; 3]> = (0..t_id.len()).map(|k| [x[k], y[k], z[k]]).collect();
+    let span = (t_id[0] - 1e-9)..=(t_id[t_id.len() - 1] + 1e-9);
     let loads = read_csv(&out.join("joint_loads.csv"));
     let t = column(&loads, "time");
     let f: Vec<Vec<f64>> = ["x", "y", "z"]
         .map(|c| column(&loads, &format!("ground_pelvis_F{c}")))
         .to_vec();
     let ours: Vec<[f64; 3]> = (0..t.len())
-        .filter(|&k| (0.5..=2.5).contains(&t[k]) && f[0][k].is_finite())
+        .filter(|&k| span.contains(&t[k]) && f[0][k].is_finite())
         .map(|k| [f[0][k], f[1][k], f[2][k]])
         .collect();
-    assert!(ours.len() >= 115, "{} frames in 0.5–2.5 s", ours.len());
+    assert!(ours.len() >= 115, "{} frames in OpenSim's span", ours.len());
     let (a, b) = (rms(&ours), rms(&theirs));
     let weight = MASS * 9.80665;
     eprintln!(
@@ -191,7 +188,7 @@ fn pelvis_residual_as_opensims(out: &Path, id: &formats::Table) {
         100.0 * a / weight,
         100.0 * b / weight
     );
-    assert!(a < 1.2 * b, "kinecon {a} N, OpenSim {b} N");
+    assert!(a <= b, "kinecon {a} N, OpenSim {b} N");
 }
 
 #[test]
