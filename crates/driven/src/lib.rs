@@ -90,6 +90,11 @@ pub mod kinematic;
 mod linalg;
 pub mod silva;
 
+/// Most bodies `kinecon simulate` accepts: the forward dynamics assembles and factors dense
+/// matrices of the coordinates (12 a body), so a step costs O(n³) — about a second at 100
+/// bodies, 1,000 times that at 1,000 (docs/PERFORMANCE.md, "Large models").
+pub const MAX_SIMULATED_BODIES: usize = 100;
+
 pub use angles::{angle_drivers, joint_angles, AngleDriver};
 pub use dynamics::{
     constraint_drift, simulate_with, AngleErrors, DriftReport, Simulation, SimulationSettings,

@@ -42,6 +42,11 @@ fn locate(text: Option<&str>, needle: &str) -> Option<usize> {
     Some(text[..pos].matches('\n').count() + 1)
 }
 
+/// Most bodies a model may have (a model file with more is refused at load): `process` of
+/// a 1,000-body chain runs in about 0.3 GB; 10,000 bodies would ask the dense solvers for
+/// tens of GB (docs/PERFORMANCE.md, "Large models").
+pub const MAX_BODIES: usize = 1_000;
+
 /// The reference configuration of all bodies concatenated.
 pub(crate) fn global_ref(bodies: &[Body]) -> Vec<f64> {
     bodies.iter().flat_map(|b| b.reference).collect()
@@ -52,6 +57,17 @@ pub(crate) fn global_ref(bodies: &[Body]) -> Vec<f64> {
 pub(crate) fn bodies(file: &ModelFile, site: Site<'_>) -> Result<Vec<Body>, ModelError> {
     if file.bodies.is_empty() {
         return Err(site.invalid("bodies".into(), None, "the model has no body".into()));
+    }
+    if file.bodies.len() > MAX_BODIES {
+        return Err(site.invalid(
+            "bodies".into(),
+            None,
+            format!(
+                "the model has {} bodies, more than the {MAX_BODIES} kinecon supports \
+                 (natcoord::MAX_BODIES: the solvers' memory and time grow with the bodies)",
+                file.bodies.len()
+            ),
+        ));
     }
     let mut bodies = Vec::with_capacity(file.bodies.len());
     for (b, bf) in file.bodies.iter().enumerate() {

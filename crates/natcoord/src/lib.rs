@@ -54,7 +54,7 @@ pub mod model;
 pub mod params;
 
 pub use body::{Body, Inertia, COORD_NAMES, NB};
-pub use build::MAX_BODY_MASS_KG;
+pub use build::{MAX_BODIES, MAX_BODY_MASS_KG};
 pub use chain::{ChainError, JointChain, NaturalOut};
 pub use constraints::{Constraints, JacobianPattern};
 pub use error::ModelError;

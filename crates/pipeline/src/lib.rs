@@ -63,6 +63,7 @@
 //! From files, [`load_trial`] reads a TRC or C3D and a MOT of external forces into a
 //! [`TrialInput`]; `crates/pipeline/tests/downstream.rs` runs the shared benchmark so.
 
+mod budget;
 mod error;
 mod input;
 mod loads;
@@ -73,6 +74,11 @@ mod sequences;
 mod settings;
 mod smoothing;
 
+pub use budget::{
+    available_bytes, check_bytes, check_frames, check_frames_with, check_marker_file,
+    declared_frames, process_bytes, BudgetError, BYTES_PER_COORDINATE, BYTES_PER_FRAME_BASE,
+    BYTES_PER_MARKER, MAX_FRAMES, MEMORY_LIMIT_VAR, SAFETY_FACTOR,
+};
 pub use error::{InputError, PipelineError};
 pub use input::{
     load_trial, load_trial_with, markers_of, read_forces, read_markers, read_markers_with,

@@ -521,9 +521,16 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
         cli::io::read_model(&args.model)
     })?;
     let load_opts = load_options(args, &model)?;
+    // frames and memory checked from the marker file's header before it is read (TRC) ...
+    pipeline::check_marker_file(&model, &args.markers).map_err(cli::io::flat)?;
     let loaded = timed(io_timings, "read_trial", || {
         pipeline::load_trial_with(&model, &args.markers, &load_opts).map_err(cli::io::flat)
     })?;
+    // ... else (C3D) once it is read, before it is processed
+    if pipeline::declared_frames(&args.markers).is_none() {
+        let file = args.markers.display().to_string();
+        pipeline::check_frames(&model, loaded.input.time.len(), &file).map_err(cli::io::flat)?;
+    }
     let truth = match &args.truth {
         Some(dir) => Some(timed(io_timings, "read_truth", || {
             Truth::read(dir, &model)

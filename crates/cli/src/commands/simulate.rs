@@ -192,6 +192,16 @@ fn write_table(path: &Path, labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::R
 /// Runs `kinecon simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let model = Model::from_file(&args.model)?;
+    if model.bodies().len() > driven::MAX_SIMULATED_BODIES {
+        bail!(
+            "{}: the model has {} bodies, more than the {} the forward dynamics supports \
+             (driven::MAX_SIMULATED_BODIES: its dense solver's time grows with the cube of the \
+             coordinates)",
+            args.model.display(),
+            model.bodies().len(),
+            driven::MAX_SIMULATED_BODIES
+        );
+    }
     let tt = formats::csv::read(&args.torques)
         .with_context(|| format!("reading {}", args.torques.display()))?;
     let torques = torques_from_table(&model, &tt)?;

@@ -35,6 +35,10 @@ pub struct Args {
     pub motion: Option<PathBuf>,
 }
 
+/// Peak bytes a frame of the four-DOF trial needs in `synth` (measured 8.0–8.4 KB a frame
+/// from 10⁴ to 2.5·10⁵ frames, docs/PERFORMANCE.md "Long trials", times 1.25).
+pub const SYNTH_BYTES_PER_FRAME: u64 = 10_500;
+
 /// Marker positions in mm rounded to 6 decimals (as the shared TRC files).
 fn trial_mm(reference: &Reference, markers: &[Vec<[f64; 3]>], rate: f64) -> formats::MarkerTrial {
     let round6 = |x: f64| (x * 1e6).round() / 1e6;
@@ -93,6 +97,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.noise_mm
         );
     }
+    // refused up front, before anything is generated or written, when the machine has not
+    // the memory the whole trial needs
+    let frames = motion.n_frames();
+    let needed = frames as u64 * SYNTH_BYTES_PER_FRAME;
+    let available = pipeline::available_bytes().map_err(cli::io::flat)?;
+    pipeline::check_bytes(
+        needed,
+        frames,
+        &out.display().to_string(),
+        "synth",
+        available,
+    )
+    .map_err(cli::io::flat)?;
     let model = synth::four_dof_model()?;
     let reference = synth::generate(&model, &motion)?;
     let dynamics = synth::reference_loads(&model, &reference)?;
