@@ -523,9 +523,12 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
     let load_opts = load_options(args, &model)?;
     // frames and memory checked from the marker file's header before it is read (TRC) ...
     pipeline::check_marker_file(&model, &args.markers).map_err(cli::io::flat)?;
-    let loaded = timed(io_timings, "read_trial", || {
+    let mut loaded = timed(io_timings, "read_trial", || {
         pipeline::load_trial_with(&model, &args.markers, &load_opts).map_err(cli::io::flat)
     })?;
+    // the model's markers are in `loaded.input` now: the file's copy of every marker's
+    // positions is not needed again (its labels, units, rate and frames are)
+    loaded.markers.trial.positions = Vec::new();
     // ... else (C3D) once it is read, before it is processed
     if pipeline::declared_frames(&args.markers).is_none() {
         let file = args.markers.display().to_string();
