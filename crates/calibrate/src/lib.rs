@@ -80,13 +80,17 @@ pub use template::{
 };
 
 impl Template {
-    /// Reads a template file; errors name the file, line and column.
+    /// Reads a template file (at most `formats::MAX_DOC_FILE_BYTES`); errors name the file,
+    /// line and column.
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Template, CalibrateError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrateError::Io {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text =
+            natcoord::read_limited_text(path, formats::MAX_DOC_FILE_BYTES).map_err(|source| {
+                CalibrateError::Io {
+                    path: path.display().to_string(),
+                    source,
+                }
+            })?;
         Template::from_json_str(&text, &path.display().to_string())
     }
 

@@ -80,7 +80,11 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // a label or a name from a file may hold control characters (ESC, BEL, ...)
+            eprintln!(
+                "error: {}",
+                commands::inspect::esc_message(&format!("{e:#}"))
+            );
             std::process::ExitCode::FAILURE
         }
     }

@@ -535,7 +535,7 @@ pub fn constraint_drift(model: &Model, q: &[f64], qd: &[f64]) -> (f64, f64) {
 /// by the classical fourth-order Runge–Kutta method on (q, q̇) with the torques interpolated
 /// between samples and the external forces by [`ExternalForceSeries::at`]; after each step
 /// the stabilisation of `settings.stabilization`. When it projects, the initial state is
-/// projected too.
+/// projected too. At most [`MAX_STEPS`] steps (an error beyond, before any is taken).
 pub fn simulate_with(
     model: &Model,
     torques: &TorqueSeries,
@@ -544,8 +544,43 @@ pub fn simulate_with(
     qd0: &[f64],
     settings: &SimulationSettings,
 ) -> Result<Simulation, DrivenError> {
+    simulate_observed(model, torques, forces, q0, qd0, settings, &mut |_, _| {})
+}
+
+/// Most steps [`simulate_with`] takes: 10⁷ (at the default step of 2.5 ms, about seven hours
+/// of motion; a minute or more of computing for the smallest models). A longer run is
+/// refused before it starts, naming the step and the span.
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// The number of steps of `dt` over `span` seconds, as [`simulate_with`] takes them
+/// (at least 1; a non-finite or huge count comes back as is, as an f64).
+pub fn step_count(span: f64, dt: f64) -> f64 {
+    ((span / dt) - 1e-9).ceil().max(1.0)
+}
+
+/// [`simulate_with`], calling `progress(steps done, steps in all)` after each step.
+pub fn simulate_observed(
+    model: &Model,
+    torques: &TorqueSeries,
+    forces: &[ExternalForceSeries],
+    q0: &[f64],
+    qd0: &[f64],
+    settings: &SimulationSettings,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Simulation, DrivenError> {
     settings.validate()?;
     let (t_start, t_end) = check_inputs(model, torques, q0, qd0, settings)?;
+    let steps = step_count(t_end - t_start, settings.dt);
+    if !(steps <= MAX_STEPS as f64) {
+        return Err(DrivenError::InvalidSetting {
+            field: "dt",
+            message: format!(
+                "a step of {} s over the {} s from {t_start} s to {t_end} s makes {steps:.3e} steps, more than the {MAX_STEPS} allowed (driven::MAX_STEPS)",
+                settings.dt,
+                t_end - t_start
+            ),
+        });
+    }
     let n = model.n_coords();
     let mut used = settings.clone();
     used.t_end = Some(t_end);
@@ -579,8 +614,7 @@ pub fn simulate_with(
         project(&mut q, &mut v, &mut pws, &mut drift)?;
     }
 
-    let span = t_end - t_start;
-    let n_steps = ((span / settings.dt) - 1e-9).ceil().max(1.0) as usize;
+    let n_steps = steps as usize;
     let mut rec = Recorder::new(model, n_steps, drift, used);
     let mut rk = Rk4::new(n);
     let mut t = t_start;
@@ -615,6 +649,7 @@ pub fn simulate_with(
         let d = &mut rec.sim.drift;
         d.max_position = d.max_position.max(pc);
         d.max_velocity = d.max_velocity.max(vc);
+        progress(step + 1, n_steps);
     }
     if !sys.accel(t, &q, &v, &mut rk.a1) {
         return Err(singular(n_steps, t));

@@ -92,9 +92,9 @@ pub mod silva;
 
 pub use angles::{angle_drivers, joint_angles, AngleDriver};
 pub use dynamics::{
-    constraint_drift, simulate_with, AngleErrors, DriftReport, Simulation, SimulationSettings,
-    Stabilization, TorqueInterpolation, TorqueSeries, DEFAULT_BAUMGARTE_ALPHA,
-    DEFAULT_BAUMGARTE_BETA,
+    constraint_drift, simulate_observed, simulate_with, step_count, AngleErrors, DriftReport,
+    Simulation, SimulationSettings, Stabilization, TorqueInterpolation, TorqueSeries,
+    DEFAULT_BAUMGARTE_ALPHA, DEFAULT_BAUMGARTE_BETA, MAX_STEPS,
 };
 pub use error::DrivenError;
 pub use kinematic::{

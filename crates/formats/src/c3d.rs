@@ -600,7 +600,11 @@ impl C3dTrial {
 /// Reads a C3D file.
 pub fn read(path: impl AsRef<Path>) -> Result<C3dTrial, FormatError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| FormatError::io(path, "cannot read", e))?;
+    let bytes = crate::limits::read_limited(
+        path,
+        crate::MAX_DATA_FILE_BYTES,
+        "formats::MAX_DATA_FILE_BYTES",
+    )?;
     parse(&bytes, &path.display().to_string())
 }
 
@@ -662,7 +666,11 @@ pub fn group_numbers(
     group: &str,
 ) -> Result<std::collections::BTreeMap<String, f64>, FormatError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| FormatError::io(path, "cannot read", e))?;
+    let bytes = crate::limits::read_limited(
+        path,
+        crate::MAX_DATA_FILE_BYTES,
+        "formats::MAX_DATA_FILE_BYTES",
+    )?;
     let l = parse_layout(&bytes, &path.display().to_string())?;
     let prefix = format!("{}:", group.to_ascii_uppercase());
     let mut out = std::collections::BTreeMap::new();
@@ -681,6 +689,7 @@ pub fn parse(bytes: &[u8], file: &str) -> Result<C3dTrial, FormatError> {
     let l = parse_layout(bytes, file)?;
     let sizes = Sizes::of(&l, bytes.len(), file)?;
     let points = PointLabels::of(&l, file, sizes.used)?;
+    check_for_c3dio(&l, file)?;
     let c3d = decode(bytes, file)?;
     let (markers, residuals) = markers(&c3d, &l, &sizes, &points, file)?;
     let (analog, analog_rate_hz) = analog(&c3d, &l, &sizes, markers.n_frames, file)?;
@@ -838,15 +847,54 @@ impl PointLabels {
     }
 }
 
-/// The data section decoded by c3dio (its panics caught and reported as errors).
+/// Most events c3dio 0.8 can take: it reads event k's time at header bytes
+/// `304 + 4k .. 308 + 4k` of the 512-byte header, so `EVENT:USED` ≥ 53 indexes past it.
+pub const MAX_C3D_EVENTS: i64 = 52;
+
+/// The parameters c3dio 0.8 trusts without checking (and panics on), checked first:
+/// `EVENT:USED` (a count from 0 to [`MAX_C3D_EVENTS`]).
+fn check_for_c3dio(l: &Layout, file: &str) -> Result<(), FormatError> {
+    if let Some(p) = l.get("EVENT:USED") {
+        // c3dio takes it as one signed 16-bit integer (any other kind is its own error)
+        if p.kind == 2 && p.data.len() == 2 {
+            let n = i64::from(l.proc_.i16([p.data[0], p.data[1]]));
+            if !(0..=MAX_C3D_EVENTS).contains(&n) {
+                return Err(FormatError::c3d(
+                    file,
+                    "parameter EVENT:USED",
+                    format!(
+                        "{n} events: not a count from 0 to {MAX_C3D_EVENTS} (the C3D header holds the event times; the C3D decoder reads at most {MAX_C3D_EVENTS})"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Serialises the swaps of the process-wide panic hook around [`decode`].
+static PANIC_HOOK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// The data section decoded by c3dio (its panics caught and reported as errors, without
+/// the panic message printed on stderr: the panic hook is silenced around the call).
 fn decode(bytes: &[u8], file: &str) -> Result<c3dio::C3d, FormatError> {
     let e = |msg: String| FormatError::c3d(file, "data", msg);
     // the parse error is boxed: it is large, and only its Debug text is used
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        c3dio::C3d::from_bytes(bytes).map_err(Box::new)
-    }))
-    .map_err(|_| e("c3dio panicked while decoding this file".into()))?
-    .map_err(|er| e(format!("c3dio: {er:?}")))
+    let result = {
+        let _guard = PANIC_HOOK
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {}));
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            c3dio::C3d::from_bytes(bytes).map_err(Box::new)
+        }));
+        std::panic::set_hook(previous);
+        r
+    };
+    result
+        .map_err(|_| e("the C3D decoder (c3dio) failed on this file's data or parameters".into()))?
+        .map_err(|er| e(format!("c3dio: {er:?}")))
 }
 
 /// The marker trial (a point with a negative residual or a non-finite coordinate is a gap)

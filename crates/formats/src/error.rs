@@ -105,10 +105,24 @@ impl FormatError {
     }
 }
 
-/// Reads a whole text file, naming the file on failure and refusing non-UTF-8 content
-/// (the error gives the line of the first invalid byte).
+/// Reads a whole data file (TRC, MOT/STO, CSV: at most [`crate::MAX_DATA_FILE_BYTES`]),
+/// naming the file on failure and refusing non-UTF-8 content (the error gives the line of
+/// the first invalid byte).
 pub(crate) fn read_text(path: &Path) -> Result<String, FormatError> {
-    let bytes = std::fs::read(path).map_err(|e| FormatError::io(path, "cannot read", e))?;
+    read_text_limited(
+        path,
+        crate::MAX_DATA_FILE_BYTES,
+        "formats::MAX_DATA_FILE_BYTES",
+    )
+}
+
+/// [`read_text`] with another size limit (`limit_name` names it in the message).
+pub(crate) fn read_text_limited(
+    path: &Path,
+    limit: u64,
+    limit_name: &str,
+) -> Result<String, FormatError> {
+    let bytes = crate::limits::read_limited(path, limit, limit_name)?;
     match String::from_utf8(bytes) {
         Ok(s) => Ok(s),
         Err(e) => {

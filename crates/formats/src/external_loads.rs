@@ -73,7 +73,11 @@ pub struct ExternalLoads {
 /// Reads an ExternalLoads XML file.
 pub fn read(path: impl AsRef<Path>) -> Result<ExternalLoads, FormatError> {
     let path = path.as_ref();
-    let text = crate::error::read_text(path)?;
+    let text = crate::error::read_text_limited(
+        path,
+        crate::MAX_DOC_FILE_BYTES,
+        "formats::MAX_DOC_FILE_BYTES",
+    )?;
     parse(&text, &path.display().to_string())
 }
 

@@ -57,7 +57,11 @@
 //! bytes, bad block pointers, parameter records that run past the section, point/analog
 //! counts that disagree with the header, and data sections shorter than the header and
 //! parameters imply (truncated files). c3dio is then called inside `catch_unwind` as a last
-//! resort. Text readers refuse non-UTF-8 bytes with the line number. Property tests cover
+//! resort. Text readers refuse non-UTF-8 bytes with the line number. Every reader checks the
+//! file's size before reading it whole ([`read_limited`]): at most [`MAX_DATA_FILE_BYTES`]
+//! (4 GiB) for C3D, TRC, MOT/STO and CSV, [`MAX_DOC_FILE_BYTES`] (64 MiB) for XML and JSON,
+//! [`MAX_STREAM_BYTES`] (256 MiB) from a device or a pipe.
+//! Property tests cover
 //! write→read round trips and random mutations of the real files.
 
 mod atomic;
@@ -69,6 +73,7 @@ pub mod csv;
 mod error;
 pub mod external_loads;
 mod fields;
+mod limits;
 pub mod mot;
 pub mod number;
 mod table;
@@ -79,5 +84,6 @@ pub mod xml;
 pub use atomic::{ensure_not_input, write_atomic, write_atomic_guarded, write_atomic_synced};
 pub use c3d::{C3dTrial, ForcePlatform, PlatformData, PlatformOptions};
 pub use error::FormatError;
+pub use limits::{read_limited, MAX_DATA_FILE_BYTES, MAX_DOC_FILE_BYTES, MAX_STREAM_BYTES};
 pub use table::Table;
 pub use trial::{GapSummary, MarkerTrial, Units};

@@ -15,7 +15,8 @@
 //! ```
 //!
 //! When `nRows`/`nColumns` are present they must match the data (a truncated file is an
-//! error). Writers recompute them and write numbers in their shortest exact form.
+//! error). A `time` column (any case) must be finite and strictly increasing: the error
+//! names the two lines. Writers recompute them and write numbers in their shortest exact form.
 
 use crate::{FormatError, Table};
 use std::path::Path;
@@ -199,6 +200,7 @@ fn data_columns(
     let rows_hint = lines.len().saturating_sub(first);
     let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(rows_hint); labels.len()];
     let mut buf = Vec::with_capacity(labels.len() + 2);
+    let mut time = crate::table::TimeCheck::new(labels, source);
     for (i, line) in lines.iter().enumerate().skip(first) {
         if line.trim().is_empty() {
             continue;
@@ -227,6 +229,7 @@ fn data_columns(
             };
             columns[c].push(v);
         }
+        time.row(&columns, i + 1)?;
     }
     Ok(columns)
 }

@@ -120,3 +120,61 @@ impl Table {
         Ok(())
     }
 }
+
+/// The check of a text table's `time` column (the first column called `time`, any case)
+/// while its rows are read: finite and strictly increasing, else an error naming the line
+/// of the row and of the one before.
+pub(crate) struct TimeCheck<'a> {
+    /// The column index of `time` (None: no check).
+    column: Option<usize>,
+    source: &'a str,
+    /// The time and line of the last row.
+    last: Option<(f64, usize)>,
+}
+
+impl<'a> TimeCheck<'a> {
+    pub(crate) fn new(labels: &[String], source: &'a str) -> TimeCheck<'a> {
+        TimeCheck {
+            column: labels.iter().position(|l| l.eq_ignore_ascii_case("time")),
+            source,
+            last: None,
+        }
+    }
+
+    /// The row just pushed onto `columns`, read from line `line`.
+    pub(crate) fn row(
+        &mut self,
+        columns: &[Vec<f64>],
+        line: usize,
+    ) -> Result<(), crate::FormatError> {
+        let Some(c) = self.column else {
+            return Ok(());
+        };
+        let Some(&t) = columns[c].last() else {
+            return Ok(());
+        };
+        let label = "time";
+        if !t.is_finite() {
+            return Err(crate::FormatError::text_col(
+                self.source,
+                line,
+                label,
+                format!("time {t} is not a finite number (times must be finite and strictly increasing)"),
+            ));
+        }
+        if let Some((before, at)) = self.last {
+            if t <= before {
+                return Err(crate::FormatError::text_col(
+                    self.source,
+                    line,
+                    label,
+                    format!(
+                        "time {t} s does not come after {before} s on line {at} (times must be finite and strictly increasing)"
+                    ),
+                ));
+            }
+        }
+        self.last = Some((t, line));
+        Ok(())
+    }
+}

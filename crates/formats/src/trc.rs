@@ -16,7 +16,8 @@
 //! `DataRate` (see [`MarkerTrial::time`]). A gap is an empty field or `NaN`; rows that end
 //! early (trailing empty fields stripped by an editor) are padded with gaps. Units `mm`,
 //! `m` (and `cm`, converted to mm) are taken from the header. The number of data rows must
-//! equal `NumFrames`, so a truncated file is an error.
+//! equal `NumFrames`, so a truncated file is an error. A leading UTF-8 byte-order mark is
+//! skipped.
 
 use crate::{FormatError, MarkerTrial, Units};
 use rayon::prelude::*;
@@ -40,6 +41,8 @@ fn split_fields(line: &str) -> Vec<&str> {
 
 /// Parses TRC text; `source` names it in errors.
 pub fn parse(text: &str, source: &str) -> Result<MarkerTrial, FormatError> {
+    // a UTF-8 byte-order mark (Windows editors write one) is not part of the first line
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.lines().collect();
     let header = Header::parse(&lines, source)?;
     let n_frames = header.n_frames;

@@ -62,7 +62,9 @@ pub use expr::{ScalarProduct, Vec3Expr};
 pub use file::{AnatomicalFile, JointKind, ModelFile};
 pub use joint::Joint;
 pub use markers::{BodyFit, MarkerMap};
-pub use model::{Constraint, ForceApplication, Marker, Model, Origin};
+pub use model::{
+    read_limited_text, Constraint, ForceApplication, Marker, Model, Origin, MAX_MODEL_FILE_BYTES,
+};
 pub use params::{estimate_parameters, EstimatedParameters};
 
 /// Column names of natural coordinates in the layout of `truth_natural.csv`:

@@ -101,14 +101,48 @@ pub struct Model {
     n_drivers: usize,
 }
 
+/// Largest model file [`Model::from_file`] reads: 64 MiB (the same as
+/// `formats::MAX_DOC_FILE_BYTES`; the largest model is a few hundred KiB). A larger file, or a
+/// device that gives more (`/dev/zero`), is refused before it fills the memory.
+pub const MAX_MODEL_FILE_BYTES: u64 = 64 << 20;
+
+/// The text of `path`, at most `limit` bytes: a regular file's size is checked from its
+/// metadata, any other file is read through a bounded reader (an error of kind
+/// `FileTooLarge` beyond the limit; `InvalidData` for non-UTF-8 text).
+pub fn read_limited_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path)?;
+    let meta = file.metadata()?;
+    let too_large = |what: String| {
+        std::io::Error::new(
+            std::io::ErrorKind::FileTooLarge,
+            format!(
+                "{what}, more than the {} MiB this reader accepts; not read",
+                limit >> 20
+            ),
+        )
+    };
+    if meta.is_file() && meta.len() > limit {
+        return Err(too_large(format!("the file is {} bytes", meta.len())));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large("the file gives more bytes".to_string()));
+    }
+    String::from_utf8(bytes)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.utf8_error()))
+}
+
 impl Model {
-    /// Reads and validates a model file.
+    /// Reads and validates a model file (at most [`MAX_MODEL_FILE_BYTES`]).
     pub fn from_file(path: impl AsRef<Path>) -> Result<Model, ModelError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text =
+            read_limited_text(path, MAX_MODEL_FILE_BYTES).map_err(|source| ModelError::Io {
+                path: path.to_path_buf(),
+                source,
+            })?;
         Self::from_json_str(&text, &path.display().to_string())
     }
 

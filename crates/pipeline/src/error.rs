@@ -78,6 +78,21 @@ pub enum InputError {
         /// The file's markers.
         available: Vec<String>,
     },
+    /// A marker the model needs is the name of two or more markers of the file (neither is
+    /// used: which one is meant is not known).
+    #[error(
+        "{file}: the model's marker `{marker}` names {} markers of the file: {} (in file order); neither is used: rename them in the file, or name them `{marker}#1`, `{marker}#2`, ... in the model",
+        columns.len(),
+        columns.join(" and ")
+    )]
+    AmbiguousMarker {
+        /// The file.
+        file: String,
+        /// The model's marker.
+        marker: String,
+        /// The file's markers of that name (`#k` and the label; k 1-based, in file order).
+        columns: Vec<String>,
+    },
     /// An external-loads table without a `time` column.
     #[error("{file}: no `time` column")]
     NoTime {

@@ -118,6 +118,7 @@ impl MarkerTrialExt for formats::MarkerTrial {
     fn to_model_order(&self, model: &Model, file: &str) -> Result<Vec<[f64; 3]>, InputError> {
         let trial = self;
         trial.check(file).map_err(InputError::Markers)?;
+        ambiguous_markers(trial, model, file)?;
         let mut idx = Vec::with_capacity(model.markers().len());
         let mut missing = Vec::new();
         for m in model.markers() {
@@ -165,6 +166,47 @@ impl MarkerTrialExt for formats::MarkerTrial {
             .cloned()
             .collect()
     }
+}
+
+/// Refuses a model marker that names two or more of the trial's markers (one label twice in
+/// the file, exactly or up to case) when the model does not tell them apart with `LABEL#k`
+/// (then the plain label is the first, on purpose).
+fn ambiguous_markers(
+    trial: &formats::MarkerTrial,
+    model: &Model,
+    file: &str,
+) -> Result<(), InputError> {
+    for m in model.markers() {
+        let exact: Vec<usize> = (0..trial.labels.len())
+            .filter(|&i| trial.labels[i] == m.name)
+            .collect();
+        let same = if exact.is_empty() {
+            (0..trial.labels.len())
+                .filter(|&i| trial.labels[i].eq_ignore_ascii_case(&m.name))
+                .collect()
+        } else {
+            exact
+        };
+        if same.len() < 2 {
+            continue;
+        }
+        let told_apart = model.markers().iter().any(|o| {
+            o.name.rsplit_once('#').is_some_and(|(l, k)| {
+                l.eq_ignore_ascii_case(&m.name) && k.parse::<usize>().is_ok_and(|k| k >= 2)
+            })
+        });
+        if !told_apart {
+            return Err(InputError::AmbiguousMarker {
+                file: file.to_string(),
+                marker: m.name.clone(),
+                columns: same
+                    .iter()
+                    .map(|&i| format!("#{} `{}`", i + 1, trial.labels[i]))
+                    .collect(),
+            });
+        }
+    }
+    Ok(())
 }
 
 impl TrialInput {
@@ -300,6 +342,34 @@ fn read_table(path: &Path) -> Result<formats::Table, InputError> {
         _ => formats::mot::read(path),
     }
     .map_err(InputError::Forces)
+}
+
+/// The warning for a force file that does not cover the trial: the frames of `trial_time`
+/// outside the span of the `forces` read from `file` get no external force (as
+/// [`load_trial_with`] warns for `kinecon process`). None when they all are covered, or
+/// when there are no forces.
+pub fn forces_coverage_warning(
+    forces: &[ExternalForceSeries],
+    trial_time: &[f64],
+    file: &str,
+) -> Option<String> {
+    let time = &forces.first()?.time;
+    let (&t0, &t1) = (time.first()?, time.last()?);
+    let eps = 1e-9 * (t1 - t0).abs().max(1e-9);
+    let outside: Vec<f64> = trial_time
+        .iter()
+        .copied()
+        .filter(|&t| t < t0 - eps || t > t1 + eps)
+        .collect();
+    let (a, b) = (outside.first()?, outside.last()?);
+    Some(format!(
+        "{file} covers {t0} s to {t1} s, the trial {} s to {} s: {} of its {} frames \
+         (between {a} s and {b} s) get no external force",
+        trial_time[0],
+        trial_time[trial_time.len() - 1],
+        outside.len(),
+        trial_time.len()
+    ))
 }
 
 /// Reads a MOT/STO (or CSV) external-loads file and maps it to the model's forces.

@@ -75,8 +75,8 @@ mod smoothing;
 
 pub use error::{InputError, PipelineError};
 pub use input::{
-    load_trial, load_trial_with, markers_of, read_forces, read_markers, read_markers_with,
-    ExternalForcesExt, LoadedTrial, MarkerFile, MarkerFormat, MarkerTrialExt,
+    forces_coverage_warning, load_trial, load_trial_with, markers_of, read_forces, read_markers,
+    read_markers_with, ExternalForcesExt, LoadedTrial, MarkerFile, MarkerFormat, MarkerTrialExt,
 };
 pub use loads::{
     default_candidates, table_groups, AssignedBy, Contact, ForceRecord, LoadOptions, TWO_FEET_SHARE,

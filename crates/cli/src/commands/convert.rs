@@ -89,6 +89,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("--threshold must be a non-negative number");
     }
     let trial = c3d::read(input)?;
+    // the force table first: a bad --baseline is refused before anything is written
+    let forces = forces_of(&args, &trial)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
     let stem = input
@@ -118,16 +120,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
 
-    if !trial.platforms.is_empty() {
-        let baseline = match &args.baseline {
-            Some(s) => parse_baseline(s, trial.samples_per_frame)?,
-            None => Baseline::None,
-        };
-        let opts = PlatformOptions {
-            threshold_n: args.threshold,
-            baseline,
-        };
-        let (table, offsets) = c3d::forces_table(&trial, &opts, &input.display().to_string())?;
+    if let Some((table, offsets)) = forces {
         let mot_path = args.out.join(format!("{stem}_forces.mot"));
         write_guarded(&mot_path, input, |p| formats::mot::write(p, &table))?;
         println!(
@@ -148,6 +141,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("note: force platform {k} has TYPE {t}; only TYPE 2 and 4 are converted");
     }
     Ok(())
+}
+
+/// The external-loads table of the C3D's force platforms (None without platforms) and each
+/// plate's offset, with `--threshold` and `--baseline` (a window outside the trial is an
+/// error).
+fn forces_of(
+    args: &Args,
+    trial: &c3d::C3dTrial,
+) -> anyhow::Result<Option<(formats::Table, Vec<c3d::PlateOffset>)>> {
+    if trial.platforms.is_empty() {
+        return Ok(None);
+    }
+    let baseline = match &args.baseline {
+        Some(s) => parse_baseline(s, trial.samples_per_frame)?,
+        None => Baseline::None,
+    };
+    let opts = PlatformOptions {
+        threshold_n: args.threshold,
+        baseline,
+    };
+    let file = args.input.display().to_string();
+    Ok(Some(c3d::forces_table(trial, &opts, &file)?))
 }
 
 /// One line on a plate's offset: where it was measured and what was removed.

@@ -4,6 +4,7 @@ use anyhow::bail;
 use formats::c3d::{self, PlatformOptions};
 use formats::MarkerTrial;
 use std::fmt::Write as _;
+use std::io::Read as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -41,10 +42,12 @@ fn kind_of(path: &Path) -> anyhow::Result<Kind> {
         "mot" | "sto" => Kind::Mot,
         "csv" => Kind::Csv,
         _ => {
-            // Sniff the first bytes.
-            let head = std::fs::read(path)
-                .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", path.display()))?;
-            let head = &head[..head.len().min(4096)];
+            // Sniff the first bytes (4 KiB at most: the path may be a device or a pipe).
+            let mut head = Vec::with_capacity(4096);
+            std::fs::File::open(path)
+                .and_then(|f| std::io::Read::take(f, 4096).read_to_end(&mut head))
+                .map_err(|e| anyhow::anyhow!("{}: cannot read: {e}", esc_path(path)))?;
+            let head = &head[..];
             if head.len() > 1 && head[1] == 0x50 {
                 Kind::C3d
             } else if head.starts_with(b"PathFileType") {
@@ -57,7 +60,7 @@ fn kind_of(path: &Path) -> anyhow::Result<Kind> {
             } else {
                 bail!(
                     "{}: unknown file type (expected .c3d, .trc, .mot, .sto or .csv)",
-                    path.display()
+                    esc_path(path)
                 )
             }
         }
@@ -72,17 +75,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Kind::C3d => inspect_c3d(path, &mut o)?,
         Kind::Trc => {
             let t = formats::trc::read(path)?;
-            w!(o, "{}: TRC", path.display());
+            w!(o, "{}: TRC", esc_path(path));
             print_markers(&t, None, &mut o);
         }
         Kind::Mot => {
             let t = formats::mot::read(path)?;
-            w!(o, "{}: OpenSim MOT/STO", path.display());
+            w!(o, "{}: OpenSim MOT/STO", esc_path(path));
             print_table(&t, &mut o);
         }
         Kind::Csv => {
             let t = formats::csv::read(path)?;
-            w!(o, "{}: CSV", path.display());
+            w!(o, "{}: CSV", esc_path(path));
             print_table(&t, &mut o);
         }
     }
@@ -91,6 +94,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
         _ => Ok(()),
     }
+}
+
+/// `s` safe to print on a terminal: each control character (ESC, BEL, newline, tab, C1
+/// codes, ...) written as its escape, `\x1b` (`\u{85}` style above U+007F).
+pub(crate) fn esc(s: &str) -> String {
+    if !s.chars().any(char::is_control) {
+        return s.to_string();
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        match c {
+            c if c.is_control() && (c as u32) < 0x80 => {
+                out.push_str(&format!("\\x{:02x}", c as u32));
+            }
+            c if c.is_control() => out.push_str(&format!("\\u{{{:x}}}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// A message for the terminal (an error): [`esc`] but for its newlines and tabs, which are
+/// the message's own layout.
+pub(crate) fn esc_message(s: &str) -> String {
+    s.split('\n')
+        .map(|l| l.split('\t').map(esc).collect::<Vec<_>>().join("\t"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// A path, [`esc`]aped.
+fn esc_path(p: &Path) -> String {
+    esc(&p.display().to_string())
 }
 
 fn print_markers(t: &MarkerTrial, descriptions: Option<&[String]>, o: &mut String) {
@@ -124,14 +160,14 @@ fn print_markers(t: &MarkerTrial, descriptions: Option<&[String]>, o: &mut Strin
         "longest"
     );
     for (j, g) in gaps.iter().enumerate() {
-        let d = descriptions
+        let d = esc(descriptions
             .and_then(|d| d.get(j))
-            .map_or("", |s| s.as_str());
+            .map_or("", |s| s.as_str()));
         w!(
             o,
             "  {:>4}  {:<16} {:>8} {:>5} {:>8}  {d}",
             j + 1,
-            g.label,
+            esc(&g.label),
             g.missing_frames,
             g.gaps,
             g.longest_gap
@@ -155,9 +191,9 @@ fn print_table(t: &formats::Table, o: &mut String) {
     }
     for (k, v) in &t.header {
         if k.is_empty() {
-            w!(o, "  {v}");
+            w!(o, "  {}", esc(v));
         } else {
-            w!(o, "  {k}={v}");
+            w!(o, "  {}={}", esc(k), esc(v));
         }
     }
     w!(
@@ -176,15 +212,16 @@ fn print_table(t: &formats::Table, o: &mut String) {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
                 (a.min(v), b.max(v))
             });
+        let l = esc(l);
         w!(o, "  {l:<28} {lo:>14.6} {hi:>14.6} {nan:>6}");
     }
 }
 
 fn inspect_c3d(path: &Path, o: &mut String) -> anyhow::Result<()> {
     let t = c3d::read(path)?;
-    w!(o, "{}: C3D", path.display());
+    w!(o, "{}: C3D", esc_path(path));
     if !t.manufacturer.is_empty() {
-        w!(o, "manufacturer: {}", t.manufacturer);
+        w!(o, "manufacturer: {}", esc(&t.manufacturer));
     }
     print_markers(&t.markers, Some(&t.descriptions), o);
     if t.analog.channels.is_empty() {
@@ -219,7 +256,7 @@ fn inspect_c3d(path: &Path, o: &mut String) -> anyhow::Result<()> {
                     .analog
                     .labels
                     .get(*c)
-                    .cloned()
+                    .map(|l| esc(l))
                     .unwrap_or_else(|| (c + 1).to_string()))
                 .collect::<Vec<_>>()
                 .join(" ")

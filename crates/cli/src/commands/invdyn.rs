@@ -76,6 +76,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         null_space: args.null_space,
         ..InvDynSettings::default()
     };
+    if let Some(p) = &args.forces {
+        if let Some(w) = pipeline::forces_coverage_warning(&forces, &time, &p.display().to_string())
+        {
+            eprintln!("warning: {w}");
+        }
+    }
     let loads = ExternalForceSeries::resample(&forces, &time);
     let dynamics = invdyn::InverseDynamics::new(&model, &settings)
         .and_then(|id| id.solve(&kin.q, &kin.qd, &kin.qdd, &loads))

@@ -84,31 +84,51 @@ pub struct Args {
     pub record_every: Option<usize>,
 }
 
-/// Torques of every driver row from a table in the truth_loads.csv layout.
-pub fn torques_from_table(model: &Model, t: &formats::Table) -> anyhow::Result<TorqueSeries> {
+/// Torques of every driver row from a table in the truth_loads.csv layout, read from
+/// `file` (`lines`: the file's line of each data row): a missing column, fewer than two rows
+/// or a torque that is not a finite number is an error naming the file (and the line and
+/// column).
+pub fn torques_from_table(
+    model: &Model,
+    t: &formats::Table,
+    file: &str,
+    lines: &[usize],
+) -> anyhow::Result<TorqueSeries> {
     let time = t
         .time()
-        .context("the torque file has no time column")?
+        .with_context(|| format!("{file}: the torque file has no time column"))?
         .to_vec();
-    let mut cols: Vec<&[f64]> = Vec::new();
+    if time.len() < 2 {
+        bail!(
+            "{file}: {} data row(s); the torques need at least 2 samples",
+            time.len()
+        );
+    }
+    let mut cols: Vec<(String, &[f64])> = Vec::new();
     for j in model.joints() {
         // one column per driver row (a free joint: residual force then moment, as
         // `invdyn::loads_header` writes them)
-        let names: Vec<String> = j
-            .kind
-            .driver_labels()
-            .iter()
-            .map(|c| format!("{}_{c}", j.name))
-            .collect();
-        for nm in names {
-            cols.push(
-                t.column(&nm)
-                    .with_context(|| format!("the torque file has no column {nm}"))?,
+        for c in j.kind.driver_labels() {
+            let nm = format!("{}_{c}", j.name);
+            let col = t
+                .column(&nm)
+                .with_context(|| format!("{file}: the torque file has no column {nm}"))?;
+            cols.push((nm, col));
+        }
+    }
+    for (nm, c) in &cols {
+        if let Some(k) = c.iter().position(|v| !v.is_finite()) {
+            let line = lines
+                .get(k)
+                .map_or(String::new(), |l| format!(", line {l}"));
+            bail!(
+                "{file}{line}, column {nm}: torque {} is not a finite number (an empty field?)",
+                c[k]
             );
         }
     }
     let values = (0..time.len())
-        .map(|k| cols.iter().map(|c| c[k]).collect())
+        .map(|k| cols.iter().map(|(_, c)| c[k]).collect())
         .collect();
     Ok(TorqueSeries { time, values })
 }
@@ -117,10 +137,11 @@ pub fn torques_from_table(model: &Model, t: &formats::Table) -> anyhow::Result<T
 pub fn forces_from_table(
     model: &Model,
     t: &formats::Table,
+    file: &str,
 ) -> anyhow::Result<Vec<ExternalForceSeries>> {
     let time = t
         .time()
-        .context("the force file has no time column")?
+        .with_context(|| format!("{file}: the force file has no time column"))?
         .to_vec();
     let mut out = Vec::new();
     for f in model.forces() {
@@ -141,7 +162,7 @@ pub fn forces_from_table(
             (Some(f), Some(p)) => (f, p),
             (None, None) => continue,
             _ => bail!(
-                "force {}: the file must have both {0}_vx/_vy/_vz and {0}_px/_py/_pz",
+                "{file}: force {}: the file must have both {0}_vx/_vy/_vz and {0}_px/_py/_pz",
                 f.name
             ),
         };
@@ -161,9 +182,10 @@ pub fn forces_from_table(
 pub fn initial_from_table(
     model: &Model,
     t: &formats::Table,
+    file: &str,
 ) -> anyhow::Result<(Vec<f64>, Vec<f64>)> {
     if t.n_rows() == 0 {
-        bail!("the initial-state file has no row");
+        bail!("{file}: the initial-state file has no row");
     }
     let mut q = Vec::with_capacity(model.n_coords());
     let mut qd = Vec::with_capacity(model.n_coords());
@@ -172,8 +194,9 @@ pub fn initial_from_table(
             for c in natcoord::COORD_NAMES {
                 let nm = format!("{}_{c}{suffix}", b.name);
                 out.push(
-                    t.column(&nm)
-                        .with_context(|| format!("the initial-state file has no column {nm}"))?[0],
+                    t.column(&nm).with_context(|| {
+                        format!("{file}: the initial-state file has no column {nm}")
+                    })?[0],
                 );
             }
         }
@@ -191,28 +214,37 @@ fn write_table(path: &Path, labels: Vec<String>, rows: &[Vec<f64>]) -> anyhow::R
 
 /// Runs `kinecon simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let model = Model::from_file(&args.model)?;
-    let tt = formats::csv::read(&args.torques)
-        .with_context(|| format!("reading {}", args.torques.display()))?;
-    let torques = torques_from_table(&model, &tt)?;
+    let model = cli::io::read_model(&args.model)?;
+    let (tt, lines) = formats::csv::read_with_lines(&args.torques)
+        .map_err(cli::io::flat)
+        .context("reading the torques")?;
+    let torques_file = args.torques.display().to_string();
+    let torques = torques_from_table(&model, &tt, &torques_file, &lines)?;
+    check_steps(&args, &torques.time)?;
     let forces = match &args.forces {
         Some(p) => {
             let t = formats::mot::read(p).with_context(|| format!("reading {}", p.display()))?;
-            forces_from_table(&model, &t)?
+            forces_from_table(&model, &t, &p.display().to_string())?
         }
         None => Vec::new(),
     };
     let (q0, qd0) = match &args.initial {
         Some(p) => {
             let t = formats::csv::read(p).with_context(|| format!("reading {}", p.display()))?;
-            initial_from_table(&model, &t)?
+            initial_from_table(&model, &t, &p.display().to_string())?
         }
         None => (model.reference_q(), vec![0.0; model.n_coords()]),
     };
     let settings = simulation_settings(&args, &torques.time);
     let stabilization = settings.stabilization;
     let clock = std::time::Instant::now();
-    let sim = driven::simulate_with(&model, &torques, &forces, &q0, &qd0, &settings)?;
+    let sim = simulate_with_progress(&model, (&torques, &forces), (&q0, &qd0), &settings)
+        .with_context(|| {
+            format!(
+                "simulating {} with the torques of {torques_file}",
+                args.model.display()
+            )
+        })?;
     let seconds = clock.elapsed().as_secs_f64();
 
     let out = &args.out;
@@ -257,6 +289,63 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// Refuses, before anything runs, a `--dt` that makes more than [`driven::MAX_STEPS`] steps
+/// over the span simulated (the torques' first time to `--t-end` or their last time).
+fn check_steps(args: &Args, time: &[f64]) -> anyhow::Result<()> {
+    let (Some(&t0), Some(&t1)) = (time.first(), time.last()) else {
+        return Ok(());
+    };
+    let t_end = args.t_end.unwrap_or(t1);
+    let span = t_end - t0;
+    if !(args.dt > 0.0 && args.dt.is_finite() && span > 0.0) {
+        return Ok(()); // the settings' own checks name these
+    }
+    let steps = driven::step_count(span, args.dt);
+    if !(steps <= driven::MAX_STEPS as f64) {
+        bail!(
+            "--dt {} s over the {span} s simulated ({t0} s to {t_end} s) makes {steps:.3e} steps, more than the {} allowed (driven::MAX_STEPS): raise --dt or lower --t-end",
+            args.dt,
+            driven::MAX_STEPS
+        );
+    }
+    Ok(())
+}
+
+/// Steps from which a run shows its progress on stderr (when stderr is a terminal).
+const PROGRESS_FROM_STEPS: usize = 100_000;
+
+/// [`driven::simulate_observed`] with a progress bar on stderr for a long run when stderr is
+/// a terminal (updated every 1024 steps).
+fn simulate_with_progress(
+    model: &Model,
+    (torques, forces): (&TorqueSeries, &[ExternalForceSeries]),
+    (q0, qd0): (&[f64], &[f64]),
+    settings: &SimulationSettings,
+) -> Result<driven::Simulation, driven::DrivenError> {
+    use std::io::IsTerminal;
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let visible = std::io::stderr().is_terminal();
+    let mut progress = |done: usize, all: usize| {
+        if !visible || all < PROGRESS_FROM_STEPS || (done % 1024 != 0 && done != all) {
+            return;
+        }
+        let b = bar.get_or_insert_with(|| {
+            let b = indicatif::ProgressBar::new(all as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "simulate [{elapsed_precise}] {bar:24} {pos}/{len} steps, {eta} left",
+            ) {
+                b.set_style(style);
+            }
+            b
+        });
+        b.set_position(done as u64);
+        if done == all {
+            b.finish_and_clear();
+        }
+    };
+    driven::simulate_observed(model, torques, forces, q0, qd0, settings, &mut progress)
 }
 
 /// The simulation settings of the arguments; frames are recorded at the torque table's
