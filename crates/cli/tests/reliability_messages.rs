@@ -294,23 +294,18 @@ fn simulate_torque_errors_name_the_file_line_and_column() {
 }
 
 #[test]
-fn simulate_model_errors_name_the_model_file() {
+fn simulate_errors_against_the_model_name_the_model_and_torque_files() {
+    // the torques cover 0 to 2 s; the simulation is asked to run to 5 s
     let dir = tempfile::tempdir().expect("tempdir");
-    let m = dir.path().join("broken_model.json");
-    write(&m, "{\n  \"name\": 3\n");
-    fails_cleanly(
-        kinecon()
-            .arg("simulate")
-            .arg("--model")
-            .arg(&m)
-            .arg("--torques")
-            .arg(bench("truth_loads.csv"))
-            .arg("--out")
-            .arg(dir.path().join("o"))
-            .assert(),
-    )
-    .stderr(predicate::str::contains("reading the model"))
-    .stderr(predicate::str::contains("broken_model.json: line"));
+    fails_cleanly(simulate(
+        &bench("truth_loads.csv"),
+        dir.path(),
+        &["--t-end", "5"],
+    ))
+    .stderr(predicate::str::contains("model.json"))
+    .stderr(predicate::str::contains("the torques of"))
+    .stderr(predicate::str::contains("truth_loads.csv"))
+    .stderr(predicate::str::contains("[0, 2] s"));
 }
 
 #[test]
