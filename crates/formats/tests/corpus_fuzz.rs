@@ -1,4 +1,6 @@
-//! Corpus run: random byte mutations and truncations of the real files, fed to every parser.
+//! Corpus run: random byte mutations (flips, truncations, deletions, insertions, repeated
+//! blocks) of the real files, fed to every parser; 200 cases a target, `PROPTEST_CASES=N`
+//! to run longer (fuzz/README.md).
 //! Each parser must return `Ok` or `Err` — never panic, never hang, never allocate without
 //! bound (a failure here is a proptest failure with the shrunk mutation printed).
 
@@ -15,6 +17,16 @@ enum Op {
     Truncate(usize),
     Delete(usize, usize),
     Insert(usize, Vec<u8>),
+    /// The block of `len` bytes at `pos` repeated `times` more times in place.
+    Repeat(usize, usize, usize),
+}
+
+/// Cases per fuzz target: `PROPTEST_CASES` when set (to run longer), else 200.
+fn cases() -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(200)
 }
 
 fn op() -> impl Strategy<Value = Op> {
@@ -37,7 +49,8 @@ fn op() -> impl Strategy<Value = Op> {
         6 => (pos.clone(), interesting).prop_map(|(p, b)| Op::Set(p, b)),
         1 => (0usize..usize::MAX).prop_map(Op::Truncate),
         1 => (pos.clone(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
-        1 => (pos, proptest::collection::vec(any::<u8>(), 1..16)).prop_map(|(p, v)| Op::Insert(p, v)),
+        1 => (pos.clone(), proptest::collection::vec(any::<u8>(), 1..16)).prop_map(|(p, v)| Op::Insert(p, v)),
+        1 => (pos, 1usize..512, 1usize..4).prop_map(|(p, n, k)| Op::Repeat(p, n, k)),
     ]
 }
 
@@ -63,6 +76,17 @@ fn apply(mut b: Vec<u8>, ops: &[Op]) -> Vec<u8> {
             Op::Insert(p, v) => {
                 let p = p % b.len();
                 b.splice(p..p, v.iter().copied());
+            }
+            Op::Repeat(p, n, k) => {
+                let p = p % b.len();
+                let block = b[p..(p + n).min(b.len())].to_vec();
+                let copies: Vec<u8> = block
+                    .iter()
+                    .copied()
+                    .cycle()
+                    .take(block.len() * k)
+                    .collect();
+                b.splice(p..p, copies);
             }
         }
     }
@@ -90,7 +114,7 @@ fn via_file<T>(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(), failure_persistence: None, .. ProptestConfig::default() })]
 
     #[test]
     fn trc_mutations(ops in proptest::collection::vec(op(), 1..6), which in 0usize..2) {
@@ -118,7 +142,13 @@ proptest! {
     fn c3d_mutations(ops in proptest::collection::vec(op(), 1..6), which in 0usize..3) {
         let src = load(C3D_FILES[which]);
         let m = apply(src, &ops);
-        let _ = formats::c3d::parse(&m, "mutated.c3d");
+        // the checks before the decoder catch what would make it panic (the panic is caught
+        // as a last resort, and reported as the decoder's failure)
+        if let Err(e) = formats::c3d::parse(&m, "mutated.c3d") {
+            let e = e.to_string();
+            prop_assert!(e.contains("mutated.c3d"), "{}", e);
+            prop_assert!(!e.contains("decoder (c3dio) failed"), "{}", e);
+        }
     }
 }
 
