@@ -91,6 +91,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // the TRC and the MOT are one set
     let set = cli::output_set::OutputSet::begin("convert", &args.out, &[input])?;
     let trial = c3d::read(input)?;
+    // the force table first: a bad --baseline is refused before anything is written
+    let forces = forces_of(&args, &trial)?;
     let stem = input
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -119,16 +121,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
 
-    if !trial.platforms.is_empty() {
-        let baseline = match &args.baseline {
-            Some(s) => parse_baseline(s, trial.samples_per_frame)?,
-            None => Baseline::None,
-        };
-        let opts = PlatformOptions {
-            threshold_n: args.threshold,
-            baseline,
-        };
-        let (table, offsets) = c3d::forces_table(&trial, &opts, &input.display().to_string())?;
+    if let Some((table, offsets)) = forces {
         let mot_path = set.path(format!("{stem}_forces.mot"));
         write_guarded(&mot_path, input, |p| formats::mot::write(p, &table))?;
         lines.push(format!(
@@ -155,6 +148,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{l}");
     }
     Ok(())
+}
+
+/// The external-loads table of the C3D's force platforms (None without platforms) and each
+/// plate's offset, with `--threshold` and `--baseline` (a window outside the trial is an
+/// error).
+fn forces_of(
+    args: &Args,
+    trial: &c3d::C3dTrial,
+) -> anyhow::Result<Option<(formats::Table, Vec<c3d::PlateOffset>)>> {
+    if trial.platforms.is_empty() {
+        return Ok(None);
+    }
+    let baseline = match &args.baseline {
+        Some(s) => parse_baseline(s, trial.samples_per_frame)?,
+        None => Baseline::None,
+    };
+    let opts = PlatformOptions {
+        threshold_n: args.threshold,
+        baseline,
+    };
+    let file = args.input.display().to_string();
+    Ok(Some(c3d::forces_table(trial, &opts, &file)?))
 }
 
 /// One line on a plate's offset: where it was measured and what was removed.
