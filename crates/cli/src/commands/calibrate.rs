@@ -3,9 +3,7 @@
 //! prints what was computed).
 
 use anyhow::{bail, Context};
-use calibrate::{
-    CalibrationReport, MarkerRole, ProcessingValues, Sex, Subject, Template, TrialAverage,
-};
+use calibrate::{CalibrationReport, MarkerRole, Sex, Subject, Template, TrialAverage};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -63,57 +61,15 @@ fn measurements(pairs: &[String]) -> anyhow::Result<BTreeMap<String, f64>> {
 }
 
 /// The subject from the arguments and, for a C3D trial, its PROCESSING group; the lines
-/// saying where each value came from.
+/// saying where each value came from ([`cli::options::subject`]).
 fn subject(args: &Args, trial: &Path) -> anyhow::Result<(Subject, Vec<String>)> {
-    let is_c3d = trial
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
-    let processing = if is_c3d {
-        let group = formats::c3d::group_numbers(trial, "PROCESSING")?;
-        calibrate::from_processing(&group)
-    } else {
-        ProcessingValues::default()
+    let given = cli::options::SubjectArgs {
+        mass: args.mass,
+        height: args.height,
+        sex: args.sex,
+        measurements: measurements(&args.subject)?,
     };
-    let mut sources = Vec::new();
-    let mass = match (args.mass, processing.mass_kg) {
-        (Some(m), p) => {
-            sources.push(match p {
-                Some(v) => format!("mass {m} kg from --mass (PROCESSING:Bodymass {v} kg not used)"),
-                None => format!("mass {m} kg from --mass"),
-            });
-            m
-        }
-        (None, Some(v)) => {
-            sources.push(format!("mass {v} kg from PROCESSING:Bodymass"));
-            v
-        }
-        (None, None) => bail!(
-            "give the body mass with --mass KG ({} has no PROCESSING:Bodymass)",
-            trial.display()
-        ),
-    };
-    let height = args.height.or(processing.height_m);
-    let given = measurements(&args.subject)?;
-    let mut all = BTreeMap::new();
-    for (k, (v, from)) in &processing.measurements {
-        if !given.contains_key(k) {
-            sources.push(format!("{k} = {v} m from {from}"));
-            all.insert(k.clone(), *v);
-        }
-    }
-    for (k, v) in given {
-        sources.push(format!("{k} = {v} m from --subject"));
-        all.insert(k, v);
-    }
-    Ok((
-        Subject {
-            mass_kg: mass,
-            height_m: height,
-            sex: args.sex,
-            measurements: all,
-        },
-        sources,
-    ))
+    cli::options::subject(&given, trial)
 }
 
 /// Runs `kinecon calibrate`.

@@ -26,34 +26,7 @@ pub struct Args {
     pub baseline: Option<String>,
 }
 
-/// `--baseline` of `convert` and `process`: `FIRST:LAST` (point frames, 1-based), `zero`,
-/// `auto` or `none`; `spf` the analog samples per point frame.
-pub fn parse_baseline(s: &str, spf: usize) -> anyhow::Result<Baseline> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "zero" => return Ok(Baseline::ZeroParameter),
-        "auto" => return Ok(Baseline::Quietest),
-        "none" => return Ok(Baseline::None),
-        _ => {}
-    }
-    let (a, b) = s.split_once(':').with_context(|| {
-        format!("--baseline `{s}`: expected FIRST:LAST, `zero`, `auto` or `none`")
-    })?;
-    let a: usize = a
-        .trim()
-        .parse()
-        .with_context(|| format!("--baseline `{s}`"))?;
-    let b: usize = b
-        .trim()
-        .parse()
-        .with_context(|| format!("--baseline `{s}`"))?;
-    if a < 1 || b < a {
-        bail!("--baseline `{s}`: need 1 <= FIRST <= LAST");
-    }
-    Ok(Baseline::Samples {
-        start: (a - 1) * spf,
-        end: b * spf,
-    })
-}
+pub use cli::options::parse_baseline;
 
 /// Labels made unique for the TRC: a repeated label gets `_2`, `_3`, ... (the C3D
 /// description of each renamed point is printed).

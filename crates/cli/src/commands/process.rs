@@ -19,12 +19,11 @@
 
 use anyhow::{bail, Context};
 use cli::accuracy::{compare, Comparison, Truth};
-use filter::{Cutoff, FilterSettings};
+use filter::Cutoff;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use natcoord::Model;
 use pipeline::{
     Kinematics, LoadedTrial, MarkerTrialExt, Outcome, ParameterSource, ProcessSettings, Sequence,
-    Smoother,
 };
 use projection::MetricKind;
 use serde_json::json;
@@ -147,157 +146,44 @@ pub struct Args {
     pub mass: Option<f64>,
 }
 
-fn parse_moment_frame(s: &str) -> Result<gait::MomentFrame, String> {
-    serde_json::from_value(serde_json::Value::String(s.to_string()))
-        .map_err(|_| format!("unknown frame {s:?}: jcs, proximal, distal or global"))
-}
+use cli::options::{
+    parse_cutoff, parse_metric, parse_moment_frame, parse_parameters, parse_sequence,
+};
 
-fn parse_cutoff(s: &str) -> Result<Cutoff, String> {
-    s.parse::<Cutoff>().map_err(|e| e.to_string())
-}
-
-fn parse_metric(s: &str) -> Result<MetricKind, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "identity" => Ok(MetricKind::Identity),
-        "markers" => Ok(MetricKind::Markers {
-            regularization: projection::DEFAULT_MARKER_REGULARIZATION,
-        }),
-        "mass" => Ok(MetricKind::Mass),
-        "unit" => Ok(MetricKind::Unit {
-            ell: projection::DEFAULT_ELL,
-        }),
-        other => Err(format!(
-            "expected identity, markers, mass or unit, got `{other}`"
-        )),
-    }
-}
-
-fn parse_parameters(s: &str) -> Result<ParameterSource, String> {
-    match s.trim().to_ascii_lowercase().as_str() {
-        "model" => Ok(ParameterSource::Model),
-        "estimated" => Ok(ParameterSource::Estimated),
-        other => Err(format!("expected model or estimated, got `{other}`")),
-    }
-}
-
-fn parse_sequence(s: &str) -> Result<Sequence, String> {
-    let name = s.trim().to_ascii_lowercase().replace('-', "_");
-    serde_json::from_value(serde_json::Value::String(name.clone())).map_err(|_| {
-        format!("expected joint_angles, project_then_smooth, filter_then_project or driven, got `{name}`")
-    })
-}
-
-/// Reads a ProcessSettings JSON file: errors name the file and line; unknown top-level
-/// keys are refused (a typo would otherwise be silently ignored).
-pub fn read_settings(path: &Path) -> anyhow::Result<ProcessSettings> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read the settings file {}", path.display()))?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: invalid JSON: {e}", path.display()))?;
-    // A report.json: take its `settings` object.
-    let from_report = value.get("kinecon").is_some() && value.get("settings").is_some();
-    let value = if from_report {
-        value["settings"].clone()
-    } else {
-        value
-    };
-    let known = serde_json::to_value(ProcessSettings::default())?;
-    if let (Some(obj), Some(known)) = (value.as_object(), known.as_object()) {
-        let unknown: Vec<&str> = obj
-            .keys()
-            .filter(|k| !known.contains_key(*k))
-            .map(|k| k.as_str())
-            .collect();
-        if !unknown.is_empty() {
-            let keys: Vec<&str> = known.keys().map(|k| k.as_str()).collect();
-            bail!(
-                "{}: unknown setting(s) {} (known: {})",
-                path.display(),
-                unknown.join(", "),
-                keys.join(", ")
-            );
+impl Args {
+    /// The options that choose the settings (`cli::options`, shared with the Python module).
+    pub fn settings_options(&self) -> cli::options::SettingsOptions {
+        cli::options::SettingsOptions {
+            settings: self.settings.clone(),
+            cutoff_hz: self.cutoff_hz,
+            order: self.order,
+            metric: self.metric.clone(),
+            parameters: self.parameters,
+            sequence: self.sequence,
+            method: self.method,
+            max_gap_frames: self.max_gap_frames,
+            end_blend_s: self.end_blend_s,
+            end_blend_weight: self.end_blend_weight,
         }
     }
-    // From the text when possible, so serde's line numbers are the file's.
-    let parsed: Result<ProcessSettings, serde_json::Error> = if from_report {
-        serde_json::from_value(value)
-    } else {
-        serde_json::from_str(&text)
-    };
-    parsed.map_err(|e| anyhow::anyhow!("{}: invalid settings: {e}", path.display()))
+
+    /// The options that choose how the external loads are read (`cli::options`).
+    pub fn load_args(&self) -> cli::options::LoadArgs {
+        cli::options::LoadArgs {
+            forces: self.forces.clone(),
+            external_loads: self.external_loads.clone(),
+            assign_nearest: self.assign_platforms.is_some(),
+            platform_bodies: self.platform_bodies.clone(),
+            baseline: self.baseline.clone(),
+            load_threshold: self.load_threshold,
+        }
+    }
 }
 
-/// The settings of this run and where each override came from.
+/// The settings of this run and where each override came from
+/// ([`cli::options::resolve_settings`]).
 pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<String>)> {
-    let mut origin = Vec::new();
-    let mut s = match &args.settings {
-        Some(p) => {
-            origin.push(format!("base: settings file {}", p.display()));
-            read_settings(p)?
-        }
-        None => {
-            origin.push("base: ProcessSettings::default()".into());
-            ProcessSettings::default()
-        }
-    };
-    if args.cutoff_hz.is_some() || args.order.is_some() {
-        let (mut fs, derivative) = match &s.smoother {
-            Smoother::Butterworth { filter, derivative } => (*filter, *derivative),
-            Smoother::Spline(_) => (FilterSettings::default(), filter::Method::Central),
-        };
-        if let Some(c) = args.cutoff_hz {
-            fs.cutoff = c;
-            origin.push("--cutoff-hz: Butterworth smoother".into());
-        }
-        if let Some(o) = args.order {
-            fs.order = o;
-            origin.push("--order: Butterworth smoother".into());
-        }
-        fs.max_gap_frames = s.max_gap_frames;
-        s.smoother = Smoother::Butterworth {
-            filter: fs,
-            derivative,
-        };
-        if args.sequence.is_none() {
-            s.sequence = Sequence::FilterThenProject;
-            origin.push(
-                "sequence filter_then_project (the paper's, with --cutoff-hz/--order)".into(),
-            );
-        }
-    }
-    if let Some(m) = &args.metric {
-        s.projection.metric = m.clone();
-        origin.push("--metric".into());
-    }
-    if let Some(p) = args.parameters {
-        s.parameters = p;
-        origin.push("--parameters".into());
-    }
-    if let Some(q) = args.sequence.or(args.method) {
-        s.sequence = q;
-        origin.push(if args.method.is_some() {
-            "--method".into()
-        } else {
-            "--sequence".into()
-        });
-    }
-    if let Some(g) = args.max_gap_frames {
-        s.max_gap_frames = g;
-        if let Smoother::Butterworth { filter, .. } = &mut s.smoother {
-            filter.max_gap_frames = g;
-        }
-        origin.push("--max-gap-frames".into());
-    }
-    if let Some(b) = args.end_blend_s {
-        s.end_blend_s = b;
-        origin.push("--end-blend-s".into());
-    }
-    if let Some(w) = args.end_blend_weight {
-        s.end_blend_weight = w;
-        origin.push("--end-blend-weight".into());
-    }
-    s.validate().map_err(cli::io::flat)?;
-    Ok((s, origin))
+    cli::options::resolve_settings(&args.settings_options())
 }
 
 /// Everything a run produced.
@@ -523,7 +409,7 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
     let model = timed(io_timings, "read_model", || {
         cli::io::read_model(&args.model)
     })?;
-    let load_opts = load_options(args, &model)?;
+    let load_opts = cli::options::load_options(&args.load_args(), &model, &args.markers)?;
     let loaded = timed(io_timings, "read_trial", || {
         pipeline::load_trial_with(&model, &args.markers, &load_opts).map_err(cli::io::flat)
     })?;
@@ -566,62 +452,6 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
         notes,
         header,
     })
-}
-
-/// The external-load options of the arguments.
-fn load_options(args: &Args, model: &Model) -> anyhow::Result<pipeline::LoadOptions> {
-    let assign: Option<Vec<usize>> = match args.assign_platforms {
-        Some(_) => Some(
-            args.platform_bodies
-                .iter()
-                .map(|b| {
-                    model.body_index(b.trim()).with_context(|| {
-                        let bodies: Vec<&str> =
-                            model.bodies().iter().map(|b| b.name.as_str()).collect();
-                        format!(
-                            "--platform-bodies: the model has no body `{}` (its bodies: {})",
-                            b.trim(),
-                            bodies.join(", ")
-                        )
-                    })
-                })
-                .collect::<anyhow::Result<Vec<usize>>>()?,
-        ),
-        None => None,
-    };
-    let baseline = match &args.baseline {
-        // the analog samples per point frame are the C3D's: resolved on reading it
-        Some(s) => Some(baseline_of(s, &args.markers)?),
-        None => None,
-    };
-    Ok(pipeline::LoadOptions {
-        forces: args.forces.clone(),
-        external_loads: args.external_loads.clone(),
-        assign,
-        baseline,
-        threshold_n: args.load_threshold,
-    })
-}
-
-/// `--baseline` for the marker file: FIRST:LAST needs the C3D's analog samples per frame.
-fn baseline_of(s: &str, markers: &Path) -> anyhow::Result<formats::c3d::Baseline> {
-    let spf = if s.contains(':') {
-        let is_c3d = markers
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("c3d"));
-        if !is_c3d {
-            bail!(
-                "--baseline {s}: {} is not a C3D; the option applies to a C3D's force platforms",
-                markers.display()
-            );
-        }
-        formats::c3d::read(markers)
-            .map_err(cli::io::flat)?
-            .samples_per_frame
-    } else {
-        1
-    };
-    super::convert::parse_baseline(s, spf)
 }
 
 /// Everything the writers of one run share.
