@@ -124,10 +124,12 @@ fn set_option(o: &mut Options, key: &str, value: &Bound<'_, PyAny>) -> PyResult<
         "load_threshold" => l.load_threshold = typed(key, value, "a number of newtons")?,
         "moments_in" => o.moments_in = Some(parsed(key, value, p::parse_moment_frame)?),
         "mass" => o.mass = Some(typed(key, value, "a number of kg")?),
-        _ => return Err(PyTypeError::new_err(format!(
+        _ => {
+            return Err(PyTypeError::new_err(format!(
             "process() got an unexpected keyword argument '{key}'; the settings keywords are: {}",
             KEYWORDS.join(", ")
-        ))),
+        )))
+        }
     }
     Ok(())
 }

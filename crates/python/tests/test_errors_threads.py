@@ -68,36 +68,46 @@ def test_none_means_the_default(model):
     assert a.settings == b.settings
 
 
-def test_python_runs_while_process_runs(subject01_model):
-    """A thread in process() leaves the interpreter to the others: a loop in this thread
-    keeps running through the call, its longest pause well under the call's length (with
-    the GIL held it would stop for the whole call: native code never yields it)."""
+def test_python_runs_while_process_runs(subject01_model, monkeypatch):
+    """While a thread is inside the native process(), this thread keeps running Python: the
+    time its loop runs (steps under 2 ms: a longer step is a wait, for the GIL or the CPU)
+    while the other is in the call is a good part of the call's. With the GIL held through
+    the call it is little (measured with the GIL held: 0.01–0.03 s of 0.2 s; released: 0.11
+    s of 0.25 s, the rayon workers sharing the two cores)."""
+    state = {"inside": False, "native_s": 0.0}
+    native = kinecon._native.process
+
+    def timed(*args, **kwargs):
+        state["inside"] = True
+        t = time.perf_counter()
+        try:
+            return native(*args, **kwargs)
+        finally:
+            state["native_s"] += time.perf_counter() - t
+            state["inside"] = False
+
+    monkeypatch.setattr(kinecon._native, "process", timed)
     done = threading.Event()
-    out = {}
 
     def work():
-        calls = []
         for _ in range(3):
-            t = time.perf_counter()
             kinecon.process(
                 subject01_model, GAIT / "subject01_walk1.trc", forces=GAIT / "subject01_walk1_grf.mot"
             )
-            calls.append(time.perf_counter() - t)
-        out["seconds"] = min(calls)
         done.set()
 
     th = threading.Thread(target=work)
     th.start()
-    last = time.perf_counter()
-    longest = 0.0
+    last, was_inside, overlap = time.perf_counter(), False, 0.0
     while not done.is_set():
-        now = time.perf_counter()
-        longest = max(longest, now - last)
-        last = now
+        now, inside = time.perf_counter(), state["inside"]
+        if inside and was_inside and now - last < 0.002:
+            overlap += now - last
+        last, was_inside = now, inside
     th.join()
-    print(f"longest pause {longest:.4f} s; shortest of 3 calls {out['seconds']:.3f} s")
-    assert out["seconds"] > 0.05
-    assert longest < 0.5 * out["seconds"]
+    print(f"ran {overlap:.3f} s of the {state['native_s']:.3f} s in process()")
+    assert state["native_s"] > 0.06
+    assert overlap > 0.2 * state["native_s"]
 
 
 def test_two_threads_at_once(model):
