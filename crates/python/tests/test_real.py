@@ -79,3 +79,24 @@ def test_read_c3d_matches_ezc3d():
         np.testing.assert_allclose(p["force"][k], fp["force_at_peak"], rtol=0, atol=1e-3)
         np.testing.assert_allclose(p["point"][k] * 1000.0, fp["cop_at_peak"], rtol=0, atol=1e-2)
     assert len(m.platform_time) == len(m.platforms[0]["force"])
+
+
+def test_calibrate_and_gait_tables_equal_the_cli_files(subject01_model, walk, tmp_path):
+    """`kinecon calibrate` and `kinecon process` on the same inputs write the same model and
+    the same anatomical tables, to the last digit printed."""
+    from conftest import REPO, read_csv, run_cli
+
+    model_file = tmp_path / "subject01.json"
+    run_cli("calibrate", "--template", REPO / "models" / "subject01" / "template.json",
+            "--static", GAIT / "subject01_static.trc", "--mass", "72.6", "--out", model_file)
+    assert subject01_model.to_json() == model_file.read_text()
+    out = tmp_path / "out"
+    run_cli("process", "--quiet", "--no-plots", "--model", model_file, "--markers",
+            GAIT / "subject01_walk1.trc", "--forces", GAIT / "subject01_walk1_grf.mot", "--out", out)
+    for name in ("joint_angles", "joint_moments", "joint_moments_Nm", "joint_powers", "joint_loads"):
+        header, rows = read_csv(out / f"{name}.csv")
+        table = getattr(walk, name)
+        assert table.columns == header, name
+        theirs = np.array(rows)
+        same = (table.values == theirs) | (np.isnan(table.values) & np.isnan(theirs))
+        assert same.all(), f"{name}: {(~same).sum()} values differ"
