@@ -13,7 +13,7 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 # already-satisfied requirements are not looked up again (no network once installed)
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-    "maturin>=1.9,<2" numpy pytest pandas
+    "maturin>=1.9,<2" numpy pytest pandas "distributed>=2024.1"
 start=$(date +%s)
 rm -f target/wheels/kinecon-*.whl
 "$venv/bin/maturin" build --release --quiet --manifest-path crates/python/Cargo.toml \
