@@ -94,9 +94,11 @@ def run_trial(row: Dict[str, str], base: str, out: str) -> Dict[str, object]:
         result = kinecon.process(model, base_p / row["markers"], forces, **settings)
         folder = pathlib.Path(out) / name
         folder.mkdir(parents=True, exist_ok=True)
-        for key, table in result.tables().items():
-            write_table(folder / f"{key}.csv", table)
-        summary = result.report.get("summary", {})
+        for key, table in result.tables().items():  # e.g. "joint_loads", "filtered_only/kinematics"
+            path = folder / f"{key}.csv"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_table(path, table)
+        summary = result.report  # report.json's "summary": frames, dynamics_solved, ...
         return {
             "name": name,
             "status": "ok",

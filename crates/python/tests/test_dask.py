@@ -52,6 +52,8 @@ def test_a_manifest_runs_on_two_workers_as_the_cli_runs_each_trial(tmp_path, cli
     with open(out / "summary.csv", newline="") as f:
         summary = list(csv.DictReader(f))
     assert [r["name"] for r in summary] == ["default", "butter6", "pts", "broken"]
+    for r in summary[:3]:
+        assert r["frames"] == r["dynamics_solved"] == "201", r  # the bench's 201 frames
     # each good trial against the CLI binary on the same inputs and options
     for name, extra in [
         ("default", []),
