@@ -93,13 +93,6 @@ enum Job {
     Gait(Box<super::gait::Args>),
 }
 
-/// `kinecon process`'s arguments, parsed as its command line is.
-#[derive(Parser)]
-struct ProcessLine {
-    #[command(flatten)]
-    args: super::process::Args,
-}
-
 /// `kinecon gait`'s arguments, parsed as its command line is.
 #[derive(Parser)]
 struct GaitLine {
@@ -210,15 +203,19 @@ fn push_option(
 /// The long options of `kinecon process`, as manifest columns (`cutoff_hz`).
 fn process_options() -> Vec<String> {
     use clap::CommandFactory;
-    ProcessLine::command()
+    super::process::ProcessLine::command()
         .get_arguments()
         .filter_map(|a| a.get_long().map(|l| l.replace('-', "_")))
         .collect()
 }
 
 /// The `process` job of a row with a `model`.
-fn process_job(cells: &BTreeMap<String, String>, base: &Path, out: &Path) -> Result<Job, String> {
-    let known = process_options();
+fn process_job(
+    cells: &BTreeMap<String, String>,
+    known: &[String],
+    base: &Path,
+    out: &Path,
+) -> Result<Job, String> {
     let mut line: Vec<OsString> = vec!["process".into()];
     for (k, v) in cells {
         if !OWN.contains(&k.as_str()) && !known.contains(k) {
@@ -228,16 +225,17 @@ fn process_job(cells: &BTreeMap<String, String>, base: &Path, out: &Path) -> Res
                 known.join(", ")
             ));
         }
-        if k == "name" || (OWN.contains(&k.as_str()) && k != "markers" && k != "model") {
-            if k != "name" {
-                return Err(format!("the column {k} is for rows with a template"));
+        match k.as_str() {
+            "name" => {}
+            "markers" | "model" => push_option(&mut line, k, v, base)?,
+            own if OWN.contains(&own) => {
+                return Err(format!("the column {k} is for rows with a template"))
             }
-            continue;
+            _ => push_option(&mut line, k, v, base)?,
         }
-        push_option(&mut line, k, v, base)?;
     }
     line.extend(["--quiet".into(), "--out".into(), out.into()]);
-    ProcessLine::try_parse_from(line)
+    super::process::ProcessLine::try_parse_from(line)
         .map(|p| Job::Process(Box::new(p.args)))
         .map_err(|e| clap_message(&e))
 }
@@ -295,6 +293,7 @@ fn rows(args: &Args) -> anyhow::Result<Vec<Row>> {
         .unwrap_or_default();
     let file = args.manifest.display();
     let mut names = std::collections::BTreeSet::new();
+    let known = process_options();
     let mut out = Vec::new();
     for (line, cells) in read_manifest(&args.manifest)? {
         let at = |m: String| anyhow::anyhow!("{file}: line {line}: {m}");
@@ -308,7 +307,7 @@ fn rows(args: &Args) -> anyhow::Result<Vec<Row>> {
         }
         let dir = args.out.join(&name);
         let job = match (cells.contains_key("model"), cells.contains_key("template")) {
-            (true, false) => process_job(&cells, &base, &dir),
+            (true, false) => process_job(&cells, &known, &base, &dir),
             (false, true) => gait_job(&cells, &base, &dir),
             (true, true) => Err("give model or template, not both".into()),
             (false, false) => Err("no model (or template) for this trial".into()),

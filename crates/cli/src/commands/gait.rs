@@ -64,13 +64,6 @@ pub struct Args {
     pub no_plots: bool,
 }
 
-/// `kinecon process`'s arguments, parsed as its command line is.
-#[derive(Parser)]
-struct ProcessLine {
-    #[command(flatten)]
-    args: super::process::Args,
-}
-
 /// The per-trial folder names, refused when two trials would share one.
 fn trial_dirs(args: &Args) -> anyhow::Result<Vec<PathBuf>> {
     let mut names: Vec<String> = Vec::new();
@@ -119,7 +112,7 @@ fn process_args(
         line.push("--no-plots".into());
     }
     line.extend(["--out".into(), out.into()]);
-    Ok(ProcessLine::try_parse_from(line)?.args)
+    Ok(super::process::ProcessLine::try_parse_from(line)?.args)
 }
 
 /// Runs `kinecon gait`.

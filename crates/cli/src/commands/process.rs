@@ -365,6 +365,15 @@ fn read_args(args: &Args, place: &Place) -> Args {
     a
 }
 
+/// `kinecon process`'s arguments parsed as its command line is (what `gait` and `batch`
+/// build for each trial: one parser, the command's own).
+#[derive(clap::Parser)]
+pub struct ProcessLine {
+    /// The parsed arguments.
+    #[command(flatten)]
+    pub args: Args,
+}
+
 /// Runs `process` without printing: checks the inputs against `--out`, reads, processes,
 /// and writes every output into `--out` as one set ([`cli::output_set::OutputSet`]).
 pub fn execute(args: &Args) -> anyhow::Result<Processed> {
