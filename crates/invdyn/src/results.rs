@@ -148,6 +148,26 @@ impl TrialDynamics {
         }
     }
 
+    /// The frames of `other` appended after this trial's (blocks of one trial solved one
+    /// after the other, joined in order). An empty trial takes `other` as it is.
+    ///
+    /// # Panics
+    /// If both hold frames of different models (joints or constraint rows per frame).
+    pub fn append(&mut self, other: TrialDynamics) {
+        if self.is_empty() {
+            *self = other;
+            return;
+        }
+        assert!(
+            other.is_empty() || (self.n_joints, self.n_rows) == (other.n_joints, other.n_rows),
+            "frames of one model are appended"
+        );
+        self.joints.extend(other.joints);
+        self.lambda.extend(other.lambda);
+        self.residuals.extend(other.residuals);
+        self.status.extend(other.status);
+    }
+
     /// Number of frames.
     pub fn len(&self) -> usize {
         self.status.len()

@@ -256,3 +256,39 @@ fn bad_frames_in_a_batch_get_the_one_frame_status_and_leave_their_neighbours_unc
     }
     assert_eq!(one[4].status, invdyn::DynStatus::Solved);
 }
+
+/// A trial solved in two parts (cut at a frame that is not a multiple of the lanes' 8) and
+/// joined by `TrialDynamics::append` is the trial solved whole, frame for frame.
+#[test]
+fn parts_appended_equal_the_whole_trial() {
+    let model = testkit::model();
+    let (q, qd, qdd) = flat(&testkit::truth_natural());
+    let loads = tip_loads(model.body_index("B4").expect("B4"));
+    let id = InverseDynamics::new(&model, &InvDynSettings::default()).expect("id");
+    let whole = id.solve(&q, &qd, &qdd, &loads).expect("whole");
+    let n = model.n_coords();
+    let cut = 77;
+    let mut joined = id
+        .solve(
+            &q[..cut * n],
+            &qd[..cut * n],
+            &qdd[..cut * n],
+            &loads[..cut],
+        )
+        .expect("first part");
+    let tail = loads.get(cut..).unwrap_or(&[]);
+    joined.append(
+        id.solve(&q[cut * n..], &qd[cut * n..], &qdd[cut * n..], tail)
+            .expect("second part"),
+    );
+    assert_eq!(joined.len(), whole.len());
+    for (k, (a, b)) in joined.iter().zip(whole.iter()).enumerate() {
+        assert_eq!(a.status, b.status, "frame {k}");
+        assert_eq!(a.lambda, b.lambda, "frame {k}");
+        assert_eq!(
+            invdyn::loads_row(&model, a),
+            invdyn::loads_row(&model, b),
+            "frame {k}"
+        );
+    }
+}

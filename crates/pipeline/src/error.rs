@@ -41,6 +41,17 @@ pub enum PipelineError {
     /// An inverse-dynamics error.
     #[error("inverse dynamics: {0}")]
     InvDyn(#[from] invdyn::InvDynError),
+    /// The consumer of the streamed blocks ([`crate::BlockSink`]) refused a block (e.g. an
+    /// output file could not be written).
+    #[error("frames {first}–{last}: {message}")]
+    Sink {
+        /// First frame of the block.
+        first: usize,
+        /// Last frame of the block.
+        last: usize,
+        /// The consumer's message.
+        message: String,
+    },
     /// The chosen sequence cannot run on this model or trial (never a silent fallback to
     /// another sequence).
     #[error("the {sequence} sequence cannot run on {what}: {why}; choose another sequence (ProcessSettings::sequence, `kinecon process --sequence`): project_then_smooth smooths the natural coordinates and runs on every model")]

@@ -76,6 +76,7 @@ mod progress;
 mod sequences;
 mod settings;
 mod smoothing;
+mod stream;
 
 pub use budget::{
     available_bytes, check_bytes, check_frames, check_frames_with, check_marker_file,
@@ -90,12 +91,15 @@ pub use input::{
 pub use loads::{
     default_candidates, table_groups, AssignedBy, Contact, ForceRecord, LoadOptions, TWO_FEET_SHARE,
 };
-pub use outcome::{ChannelSmoothing, Kinematics, MarkerGaps, Outcome, ParameterReport, TrialInput};
-pub use outliers::{MarkerOutliers, UNIT_CHECK_MIN_DISTANCE_M, UNIT_RATIO_LIMIT};
-pub use process::{process, process_with};
+pub use outcome::{
+    ChannelSmoothing, Kinematics, MarkerGaps, Outcome, ParameterReport, Streamed, TrialInput,
+};
+pub use outliers::{MarkerOutliers, TEMPORAL_RATIO, UNIT_CHECK_MIN_DISTANCE_M, UNIT_RATIO_LIMIT};
+pub use process::{process, process_streamed, process_with};
 pub use progress::{Observer, Stage};
 pub use settings::{
-    OutlierSettings, ParameterSource, ProcessSettings, Sequence, Smoother, DEFAULT_END_BLEND_S,
-    DEFAULT_END_BLEND_WEIGHT, DEFAULT_MAX_GAP_FRAMES, DEFAULT_OUTLIER_FLOOR_M,
-    DEFAULT_OUTLIER_MAD_FACTOR, DEFAULT_SPLINE_ORDER, END_SEGMENT_S,
+    OutlierSettings, ParameterSource, ProcessSettings, Sequence, Smoother, DEFAULT_BLOCK_FRAMES,
+    DEFAULT_END_BLEND_S, DEFAULT_END_BLEND_WEIGHT, DEFAULT_MAX_GAP_FRAMES, DEFAULT_OUTLIER_FLOOR_M,
+    DEFAULT_OUTLIER_MAD_FACTOR, DEFAULT_SPLINE_ORDER, END_SEGMENT_S, MIN_BLOCK_FRAMES,
 };
+pub use stream::{Block, BlockSink, OVERLAP_DECAYS};

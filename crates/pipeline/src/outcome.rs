@@ -105,6 +105,36 @@ pub struct Outcome {
     pub estimated_markers: Vec<(String, [f64; 3], usize)>,
 }
 
+/// What [`crate::process_streamed`] gives beside its blocks: everything of an [`Outcome`]
+/// that is not one value per frame (the kinematics, reports and loads went to the sink).
+#[derive(Debug)]
+pub struct Streamed {
+    /// The settings used.
+    pub settings: ProcessSettings,
+    /// Frame times.
+    pub time: Vec<f64>,
+    /// The raw measured coordinates (eq. 19), frames × n.
+    pub measured: Vec<f64>,
+    /// The model with the constants used.
+    pub model: Model,
+    /// Parameters used.
+    pub parameters: ParameterReport,
+    /// Marker gaps.
+    pub gaps: Vec<MarkerGaps>,
+    /// Marker samples removed as gross outliers (then treated as gaps), per marker.
+    pub outliers: Vec<crate::MarkerOutliers>,
+    /// Frames without enough markers for every body (left empty).
+    pub flagged_frames: Vec<usize>,
+    /// Smoothing per coordinate of the corrected chain.
+    pub smoothing: Vec<ChannelSmoothing>,
+    /// Seconds per stage.
+    pub timings: Vec<(String, f64)>,
+    /// Markers placed from this trial (name, local coordinates, frames used).
+    pub estimated_markers: Vec<(String, [f64; 3], usize)>,
+    /// Blocks handed to the sink (1: the trial was processed whole).
+    pub blocks: usize,
+}
+
 impl Outcome {
     /// True when every frame of the corrected kinematics is on the manifold.
     pub fn all_converged(&self) -> bool {

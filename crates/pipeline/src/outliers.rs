@@ -12,9 +12,14 @@
 //!   sharing a body with it and seen in that frame, |d_mn(t) − d̃_mn| > τ_mn with
 //!   τ_mn = max(`floor_m`, `mad_factor` · 1.4826 · MAD_mn), MAD_mn the median absolute
 //!   deviation of d_mn over the trial (robust: a minority of bad frames moves neither d̃ nor
-//!   the MAD). "Every" keeps the good partners of a bad marker from being blamed: a marker
-//!   with one good partner is kept. On a body with two markers and no other partner both
-//!   are blamed (nothing tells which one moved). The outlier's sample becomes a gap (NaN)
+//!   the MAD). "Every" keeps the good partners of a bad marker from being blamed. A pair
+//!   that is off while neither of its markers is off with every partner (a body with two
+//!   markers; or a displaced marker that happens to keep its distance to one partner —
+//!   it landed on the sphere about that partner) has one of its two markers moved: the one
+//!   that jumped from its own neighbouring frames is blamed — its temporal deviation
+//!   e_m(t) = |x_m(t) − ½(x_m(t−1) + x_m(t+1))| (or |x_m(t) − x_m(t±1)| at a trial end or
+//!   beside a gap) more than [`TEMPORAL_RATIO`] times the other's — and both when neither
+//!   stands out (nothing tells which one moved). The outlier's sample becomes a gap (NaN)
 //!   before the gaps are filled, and is reported with its marker and frames.
 //!
 //! A marker with no partner on its bodies (a body with one marker) cannot be checked.
@@ -31,6 +36,10 @@ pub const UNIT_CHECK_MIN_DISTANCE_M: f64 = 0.05;
 /// The largest factor, either way, between the trial's marker distances and the model's
 /// before the trial is refused (dimensionless).
 pub const UNIT_RATIO_LIMIT: f64 = 2.0;
+
+/// How many times larger one marker's temporal deviation must be than its partner's for an
+/// off pair to be blamed on it alone (module docs).
+pub const TEMPORAL_RATIO: f64 = 2.0;
 
 /// The samples of one marker treated as gaps because they were gross outliers.
 #[derive(Clone, Debug, Serialize)]
@@ -164,12 +173,14 @@ pub(crate) fn screen_markers(
             }
         }
     }
+    let mut out: Vec<bool> = (0..frames * nm)
+        .map(|i| seen[i] > 0 && off[i] == seen[i])
+        .collect();
+    blame_lone_pairs(markers, nm, frames, &ps, &stats, settings, &mut out);
     let mut report: Vec<MarkerOutliers> = Vec::new();
     let mut cleaned: Option<Vec<[f64; 3]>> = None;
     for m in 0..nm {
-        let frames_out: Vec<usize> = (0..frames)
-            .filter(|&k| seen[k * nm + m] > 0 && off[k * nm + m] == seen[k * nm + m])
-            .collect();
+        let frames_out: Vec<usize> = (0..frames).filter(|&k| out[k * nm + m]).collect();
         if frames_out.is_empty() {
             continue;
         }
@@ -183,4 +194,62 @@ pub(crate) fn screen_markers(
         });
     }
     Ok((cleaned, report))
+}
+
+/// The off pairs of which neither marker is off with every partner: the marker that jumped
+/// from its own neighbouring frames is marked in `out` (frames × markers), or both when
+/// neither stands out (module docs).
+fn blame_lone_pairs(
+    markers: &[[f64; 3]],
+    nm: usize,
+    frames: usize,
+    ps: &[Pair],
+    stats: &[PairStats],
+    settings: &OutlierSettings,
+    out: &mut [bool],
+) {
+    let mut blamed = Vec::new();
+    for (&p, s) in ps.iter().zip(stats) {
+        let tau = settings.floor_m.max(settings.mad_factor * 1.4826 * s.mad);
+        for k in 0..frames {
+            let d = pair_distance(markers, nm, k, p);
+            if !(d.is_finite() && (d - s.median).abs() > tau) {
+                continue;
+            }
+            if out[k * nm + p.m] || out[k * nm + p.n] {
+                continue;
+            }
+            let (em, en) = (
+                temporal_deviation(markers, nm, frames, k, p.m),
+                temporal_deviation(markers, nm, frames, k, p.n),
+            );
+            if em > TEMPORAL_RATIO * en {
+                blamed.push(k * nm + p.m);
+            } else if en > TEMPORAL_RATIO * em {
+                blamed.push(k * nm + p.n);
+            } else {
+                blamed.extend([k * nm + p.m, k * nm + p.n]);
+            }
+        }
+    }
+    for i in blamed {
+        out[i] = true;
+    }
+}
+
+/// e_m(k) = |x_m(k) − ½(x_m(k−1) + x_m(k+1))|, or |x_m(k) − x_m(k±1)| with one neighbour
+/// seen; 0 with none (module docs).
+fn temporal_deviation(markers: &[[f64; 3]], nm: usize, frames: usize, k: usize, m: usize) -> f64 {
+    let at = |f: usize| {
+        let x = markers[f * nm + m];
+        x.iter().all(|v| v.is_finite()).then_some(x)
+    };
+    let before = k.checked_sub(1).and_then(at);
+    let after = (k + 1 < frames).then(|| at(k + 1)).flatten();
+    let x = markers[k * nm + m];
+    match (before, after) {
+        (Some(a), Some(b)) => distance(&x, &[0, 1, 2].map(|i| 0.5 * (a[i] + b[i]))),
+        (Some(a), None) | (None, Some(a)) => distance(&x, &a),
+        (None, None) => 0.0,
+    }
 }

@@ -20,14 +20,16 @@
 //!
 //! The corrected chain of each order is in `sequences.rs`.
 
-use crate::outcome::{Kinematics, MarkerGaps, Outcome, ParameterReport, TrialInput};
+use crate::outcome::{Kinematics, MarkerGaps, Outcome, ParameterReport, Streamed, TrialInput};
 use crate::progress::{Laps, Observer, Silent, Stage};
 use crate::sequences::{corrected_chain, Corrected, TrialContext};
 use crate::settings::{ParameterSource, ProcessSettings, Sequence};
 use crate::smoothing::{coordinate_names, smooth_all};
+use crate::stream::{Block, BlockSink};
 use crate::{ChannelSmoothing, PipelineError};
 use invdyn::{ExternalForceSeries, TrialDynamics};
 use natcoord::{BodyFit, JointChain, MarkerMap, Model};
+use projection::{FrameReport, RatesReport};
 use rayon::prelude::*;
 use std::borrow::Cow;
 
@@ -48,6 +50,91 @@ pub fn process_with(
     settings: &ProcessSettings,
     observer: &dyn Observer,
 ) -> Result<Outcome, PipelineError> {
+    let mut all = Collect::default();
+    let s = process_streamed(model, input, settings, observer, &mut all)?;
+    let Collect {
+        corrected,
+        baseline,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+        baseline_loads,
+    } = all;
+    Ok(Outcome {
+        settings: s.settings,
+        time: s.time,
+        measured: s.measured,
+        corrected,
+        baseline,
+        model: s.model,
+        parameters: s.parameters,
+        ik_reports,
+        position_reports,
+        rate_reports,
+        loads,
+        baseline_loads,
+        gaps: s.gaps,
+        outliers: s.outliers,
+        flagged_frames: s.flagged_frames,
+        smoothing: s.smoothing,
+        timings: s.timings,
+        estimated_markers: s.estimated_markers,
+    })
+}
+
+/// The blocks of a trial joined into whole-trial arrays (the first block's are taken as
+/// they are: a trial processed whole is not copied).
+#[derive(Default)]
+struct Collect {
+    corrected: Kinematics,
+    baseline: Kinematics,
+    ik_reports: Vec<FrameReport>,
+    position_reports: Vec<FrameReport>,
+    rate_reports: Vec<RatesReport>,
+    loads: TrialDynamics,
+    baseline_loads: TrialDynamics,
+}
+
+impl BlockSink for Collect {
+    fn block(&mut self, b: Block<'_>) -> Result<(), String> {
+        for (all, part) in [
+            (&mut self.corrected, b.corrected),
+            (&mut self.baseline, b.baseline),
+        ] {
+            for (x, y) in [
+                (&mut all.q, part.q),
+                (&mut all.qd, part.qd),
+                (&mut all.qdd, part.qdd),
+            ] {
+                if x.is_empty() {
+                    *x = y;
+                } else {
+                    x.extend(y);
+                }
+            }
+        }
+        self.ik_reports.extend_from_slice(b.ik_reports);
+        self.position_reports.extend(b.position_reports);
+        self.rate_reports.extend(b.rate_reports);
+        self.loads.append(b.loads);
+        self.baseline_loads.append(b.baseline_loads);
+        Ok(())
+    }
+}
+
+/// The whole method on one trial with its per-frame results handed to `sink` in blocks of
+/// frames, in order ([`Block`]; `stream.rs` says which trials are cut into blocks and how the
+/// blocks are smoothed): what [`process_with`] does, without keeping the outputs — a trial's
+/// memory is then its inputs, its measured and joint coordinates and what `sink` keeps.
+/// Returns everything else of the [`Outcome`].
+pub fn process_streamed(
+    model: &Model,
+    input: &TrialInput,
+    settings: &ProcessSettings,
+    observer: &dyn Observer,
+    sink: &mut dyn BlockSink,
+) -> Result<Streamed, PipelineError> {
     settings.validate()?;
     let chain = chain_for(model, settings)?;
     let mut laps = Laps::new(observer);
@@ -76,6 +163,8 @@ pub fn process_with(
 
     // 2. Measured coordinates (eq. 19).
     let (measured, flagged) = measured_coordinates(model, &markers, frames);
+    drop(markers);
+    drop(screened);
     laps.lap(Stage::MeasuredCoordinates);
 
     // 3. Parameters.
@@ -84,10 +173,13 @@ pub fn process_with(
     laps.lap(Stage::Parameters);
 
     // 4–6. The filtered-only baseline (smoothing, then inverse dynamics) and the corrected
-    // chain are independent (except in the paper's order, which projects the baseline):
-    // they run side by side, each stage parallel inside, so the serial parts of one branch
-    // overlap with the other. Each branch times its own stages.
-    let loads_per_frame = ExternalForceSeries::resample(&input.forces, &input.time);
+    // chain: whole (side by side, `branches`) or in blocks (`stream.rs`).
+    let streamed = crate::stream::streams(settings, frames);
+    let loads_per_frame = if streamed {
+        Vec::new()
+    } else {
+        ExternalForceSeries::resample(&input.forces, &input.time)
+    };
     let cx = TrialContext {
         model,
         chain: chain.as_ref(),
@@ -96,44 +188,65 @@ pub fn process_with(
         measured: &measured,
         flagged: &flagged,
         loads_per_frame: &loads_per_frame,
+        forces: &input.forces,
+        time: &input.time,
         dt: 1.0 / input.rate_hz,
         rate_hz: input.rate_hz,
         names: &names,
         observer,
     };
-    let (base, corr) = branches(&cx)?;
     let mut timings = laps.timings;
-    timings.extend(base.timings);
-    let Corrected {
-        kin: corrected,
-        smoothing,
-        ik_reports,
-        position_reports,
-        rate_reports,
-        loads,
-        timings: corrected_timings,
-    } = corr;
-    timings.extend(corrected_timings);
-    Ok(Outcome {
+    let (smoothing, blocks) = if streamed {
+        let (smoothing, t) = crate::stream::stream_tail(&cx, sink)?;
+        timings.extend(t);
+        (smoothing, frames.div_ceil(settings.block_frames))
+    } else {
+        (whole_tail(&cx, sink, &mut timings)?, 1)
+    };
+    Ok(Streamed {
         settings: settings.clone(),
         time: input.time.clone(),
         measured,
-        corrected,
-        baseline: base.kin,
         model: model_used,
         parameters,
-        ik_reports,
-        position_reports,
-        rate_reports,
-        loads,
-        baseline_loads: base.loads,
         gaps,
         outliers,
         flagged_frames: flagged,
         smoothing,
         timings,
         estimated_markers,
+        blocks,
     })
+}
+
+/// Both branches on the whole trial, handed to `sink` as one block; returns the corrected
+/// chain's smoothing report (the stage timings appended to `timings`).
+fn whole_tail(
+    cx: &TrialContext,
+    sink: &mut dyn BlockSink,
+    timings: &mut Vec<(String, f64)>,
+) -> Result<Vec<ChannelSmoothing>, PipelineError> {
+    let (base, corr) = branches(cx)?;
+    timings.extend(base.timings);
+    timings.extend(corr.timings);
+    let frames = cx.time.len();
+    let block = Block {
+        start: 0,
+        time: cx.time,
+        corrected: corr.kin,
+        baseline: base.kin,
+        ik_reports: &corr.ik_reports,
+        position_reports: corr.position_reports,
+        rate_reports: corr.rate_reports,
+        loads: corr.loads,
+        baseline_loads: base.loads,
+    };
+    sink.block(block).map_err(|message| PipelineError::Sink {
+        first: 0,
+        last: frames.saturating_sub(1),
+        message,
+    })?;
+    Ok(corr.smoothing)
 }
 
 /// The filtered-only baseline and the corrected chain: side by side, except in the paper's

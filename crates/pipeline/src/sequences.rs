@@ -27,8 +27,13 @@ pub(crate) struct TrialContext<'a> {
     pub(crate) measured: &'a [f64],
     /// Frames without enough markers for every body (left empty).
     pub(crate) flagged: &'a [usize],
-    /// The external loads resampled at the frames.
+    /// The external loads resampled at the frames (empty when the trial streams: each block
+    /// resamples `forces` at its `time`).
     pub(crate) loads_per_frame: &'a [Vec<invdyn::AppliedLoad>],
+    /// The external loads as given.
+    pub(crate) forces: &'a [invdyn::ExternalForceSeries],
+    /// Frame times, s.
+    pub(crate) time: &'a [f64],
     /// Sampling interval, s.
     pub(crate) dt: f64,
     /// Sampling rate, Hz.
@@ -230,9 +235,52 @@ fn joint_angles(
     projector: &Projector<'_>,
     laps: &mut Laps,
 ) -> Result<Consistent, PipelineError> {
-    let settings = cx.settings;
     let n = cx.model.n_coords();
-    let frames = cx.measured.len() / n;
+    let mut prep = prepare_joint_angles(cx, laps)?;
+    // (the IK positions' memory becomes the corrected positions; qd and qdd are zeroed,
+    // not filled: every entry is written below, the frames in parallel, so the new pages
+    // are first touched in parallel)
+    let q = std::mem::take(&mut prep.ik_q);
+    let frames = q.len() / n.max(1);
+    let mut k = Kinematics {
+        q,
+        qd: vec![0.0; frames * n],
+        qdd: vec![0.0; frames * n],
+    };
+    drive_rows(cx, &prep, 0, &mut k);
+    let reports = projector.positions(&mut k.q)?;
+    laps.lap(Stage::DrivenKinematics);
+    Ok(Consistent {
+        kin: k,
+        smoothing: prep.info,
+        ik_reports: prep.ik_reports,
+        position_reports: reports,
+    })
+}
+
+/// What the `joint_angles` sequence computes on the whole trial before it drives the model:
+/// the inverse kinematics (positions and reports), the chain with its charts centred, the
+/// smoothed joint coordinates (frames × `nx`, with their smoothing report) and the smoothed
+/// end segments of the end blend.
+pub(crate) struct AnglesPrep {
+    /// The inverse-kinematics positions, frames × n.
+    pub(crate) ik_q: Vec<f64>,
+    /// Their reports, one per frame.
+    pub(crate) ik_reports: Vec<FrameReport>,
+    chain: JointChain,
+    sm: Kinematics,
+    nx: usize,
+    /// How each joint coordinate was smoothed.
+    pub(crate) info: Vec<ChannelSmoothing>,
+    ends: EndSegments,
+}
+
+/// The whole-trial part of `joint_angles` ([`AnglesPrep`]).
+pub(crate) fn prepare_joint_angles(
+    cx: &TrialContext,
+    laps: &mut Laps,
+) -> Result<AnglesPrep, PipelineError> {
+    let settings = cx.settings;
     let (q, ik_reports) = inverse_kinematics(cx.model_used, settings, cx.measured)?;
     laps.lap(Stage::InverseKinematics);
     let Some(chain) = cx.chain else {
@@ -255,29 +303,28 @@ fn joint_angles(
         chain.coordinate_names(),
     )?;
     laps.lap(Stage::SmoothingAngles);
-    // the natural-coordinate spline of the IK result on the end segments only, before the
-    // IK positions' memory becomes the corrected positions
+    // the natural-coordinate spline of the IK result on the end segments only
     let ends = end_segments(cx, &q)?;
-    // (q's memory holds the IK positions, qd and qdd are zeroed, not filled: every
-    // entry is written below, the frames in parallel, so the new pages are first
-    // touched in parallel)
-    let mut k = Kinematics {
-        q,
-        qd: vec![0.0; frames * n],
-        qdd: vec![0.0; frames * n],
-    };
-    drive_chain(&chain, &sm, nx, n, &mut k);
-    if let Some((span, seg, ends)) = ends {
-        blend_ends(cx, span, seg, &ends, &mut k);
-    }
-    let reports = projector.positions(&mut k.q)?;
-    laps.lap(Stage::DrivenKinematics);
-    Ok(Consistent {
-        kin: k,
-        smoothing: info,
+    Ok(AnglesPrep {
+        ik_q: q,
         ik_reports,
-        position_reports: reports,
+        chain,
+        sm,
+        nx,
+        info,
+        ends,
     })
+}
+
+/// Frames `start..start + k's frames` of the chain driven through the smoothed joint
+/// coordinates (positions, rates, accelerations written into `k`, frames × n) and blended
+/// with the end segments where they fall in the blend.
+pub(crate) fn drive_rows(cx: &TrialContext, prep: &AnglesPrep, start: usize, k: &mut Kinematics) {
+    let n = cx.model.n_coords();
+    drive_chain(&prep.chain, &prep.sm, prep.nx, n, start, k);
+    if let Some((span, seg, ends)) = &prep.ends {
+        blend_ends(cx, *span, *seg, ends, start, k);
+    }
 }
 
 /// The chain with its rotation charts centred on the consistent frames `q` (eq. 44; the
@@ -324,9 +371,16 @@ fn end_segments(cx: &TrialContext, q: &[f64]) -> Result<EndSegments, PipelineErr
 }
 
 /// The natural coordinates, rates and accelerations of the chain driven through the
-/// smoothed joint coordinates `sm` (frames × nj each), written into `k` (frames × n), the
-/// frames in parallel.
-fn drive_chain(chain: &JointChain, sm: &Kinematics, nj: usize, n: usize, k: &mut Kinematics) {
+/// smoothed joint coordinates `sm` (trial frames × nj each) at the frames from `start`,
+/// written into `k` (its frames × n), the frames in parallel.
+fn drive_chain(
+    chain: &JointChain,
+    sm: &Kinematics,
+    nj: usize,
+    n: usize,
+    start: usize,
+    k: &mut Kinematics,
+) {
     k.q.par_chunks_mut(n)
         .zip(k.qd.par_chunks_mut(n))
         .zip(k.qdd.par_chunks_mut(n))
@@ -334,7 +388,7 @@ fn drive_chain(chain: &JointChain, sm: &Kinematics, nj: usize, n: usize, k: &mut
         .for_each_init(
             || chain.scratch(),
             |scratch, (f, ((q, qd), qdd))| {
-                let r = f * nj..(f + 1) * nj;
+                let r = (start + f) * nj..(start + f + 1) * nj;
                 let out = natcoord::NaturalOut {
                     q: &mut *q,
                     qd: &mut *qd,
@@ -352,23 +406,28 @@ fn drive_chain(chain: &JointChain, sm: &Kinematics, nj: usize, n: usize, k: &mut
         );
 }
 
-/// Over the first and last `end_blend_s` the driven kinematics `k` averaged with the
-/// natural-coordinate spline of the end segments (weight `end_blend_weight` at the trial's
-/// ends, falling to 0 as a raised cosine).
+/// Over the first and last `end_blend_s` the driven kinematics `k` (the trial's frames from
+/// `first`) averaged with the natural-coordinate spline of the end segments (weight
+/// `end_blend_weight` at the trial's ends, falling to 0 as a raised cosine).
 fn blend_ends(
     cx: &TrialContext,
     (a, b): (usize, usize),
     seg: usize,
     ends: &[(Kinematics, Vec<ChannelSmoothing>)],
+    first: usize,
     k: &mut Kinematics,
 ) {
     let n = cx.model.n_coords();
+    let rows = first..first + k.q.len() / n.max(1);
     let (dt, tb) = (cx.dt, cx.settings.end_blend_s);
     // times from the finite span's start: the distance d to its nearer end
     let t_end = (b - 1 - a) as f64 * dt;
     for (start, (kn, _)) in [a, b - seg].into_iter().zip(ends) {
         for g in 0..seg {
             let f = start + g;
+            if !rows.contains(&f) {
+                continue;
+            }
             let t = (f - a) as f64 * dt;
             let d = t.min(t_end - t);
             if d >= tb {
@@ -382,7 +441,7 @@ fn blend_ends(
                 (&mut k.qdd, &kn.qdd),
             ] {
                 for i in 0..n {
-                    let (x, y) = (&mut a[f * n + i], b[g * n + i]);
+                    let (x, y) = (&mut a[(f - first) * n + i], b[g * n + i]);
                     if y.is_finite() && x.is_finite() {
                         *x = w * y + (1.0 - w) * *x;
                     }

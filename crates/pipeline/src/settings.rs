@@ -105,6 +105,12 @@ pub struct ProcessSettings {
     pub end_blend_weight: f64,
     /// Gross-outlier screening of the markers (`pipeline::outliers` docs).
     pub outliers: OutlierSettings,
+    /// Frames per block of the streamed stages, at least [`MIN_BLOCK_FRAMES`] (default
+    /// [`DEFAULT_BLOCK_FRAMES`]). A `joint_angles` trial with the spline smoother longer than
+    /// this is processed in blocks after its whole-trial stages (`stream.rs`): memory then
+    /// grows with the trial only by its markers, measured and joint coordinates; shorter
+    /// trials, and the other sequences, are processed whole.
+    pub block_frames: usize,
 }
 
 /// Gross outliers among the markers: in a frame, a marker whose distance to every marker
@@ -178,9 +184,18 @@ impl Default for ProcessSettings {
             end_blend_s: DEFAULT_END_BLEND_S,
             end_blend_weight: DEFAULT_END_BLEND_WEIGHT,
             outliers: OutlierSettings::default(),
+            block_frames: DEFAULT_BLOCK_FRAMES,
         }
     }
 }
+
+/// Default [`ProcessSettings::block_frames`]: 32,768 frames (5.5 min at 100 Hz), large enough
+/// that the overlap each block smooths beside it (a few hundred frames) costs little and the
+/// frames of a block keep both cores busy.
+pub const DEFAULT_BLOCK_FRAMES: usize = 32_768;
+
+/// Smallest [`ProcessSettings::block_frames`].
+pub const MIN_BLOCK_FRAMES: usize = 64;
 
 /// Default [`ProcessSettings::max_gap_frames`], frames.
 pub const DEFAULT_MAX_GAP_FRAMES: usize = 10;
@@ -242,6 +257,12 @@ impl ProcessSettings {
             return Err(e(format!(
                 "end_blend_s must be a finite number ≥ 0 s, got {}",
                 self.end_blend_s
+            )));
+        }
+        if self.block_frames < MIN_BLOCK_FRAMES {
+            return Err(e(format!(
+                "block_frames must be at least {MIN_BLOCK_FRAMES}, got {}",
+                self.block_frames
             )));
         }
         self.outliers.validate()?;

@@ -290,7 +290,7 @@ fn fit(name: &str, log_lambda: f64, noise_sd: f64) -> ChannelSmoothing {
 }
 
 /// The error of a channel the spline could not smooth over its span (a, b).
-fn too_short(name: &str, frames: usize, (a, b): (usize, usize)) -> PipelineError {
+pub(crate) fn too_short(name: &str, frames: usize, (a, b): (usize, usize)) -> PipelineError {
     PipelineError::TooShort {
         frames,
         needed: 5,
@@ -312,7 +312,7 @@ pub(crate) fn finite_span(q: &[f64], n: usize) -> (usize, usize) {
 }
 
 /// The finite span of column `c` of a frames × n block, read in place.
-fn column_span(q: &[f64], n: usize, c: usize) -> (usize, usize) {
+pub(crate) fn column_span(q: &[f64], n: usize, c: usize) -> (usize, usize) {
     span_where(q.len() / n.max(1), |f| q[f * n + c].is_finite())
 }
 
