@@ -80,14 +80,38 @@ pub fn write_csv_rows<F>(
 where
     F: Fn(usize, &mut RowWriter) + Sync,
 {
-    let head = header.join(",") + "\n";
-    formats::write_atomic_guarded(path, inputs, |w: &mut (dyn Write + Send)| {
-        let err = |e: std::io::Error| formats::FormatError::Invalid {
-            file: path.display().to_string(),
-            message: format!("cannot write: {e}"),
-        };
-        w.write_all(head.as_bytes()).map_err(err)?;
-        formats::blocks::write_row_blocks(w, n_rows, |k, line| {
+    let mut t = TableFile::create(path, header, inputs)?;
+    t.append(n_rows, fill)?;
+    t.commit()
+}
+
+/// A comma-separated table written one block of rows at a time ([`TableFile::append`]) and
+/// put in place whole ([`TableFile::commit`], [`formats::AtomicFile`]): what
+/// [`write_csv_rows`] writes, in parts.
+pub struct TableFile {
+    file: formats::AtomicFile,
+}
+
+impl TableFile {
+    /// The header row into a temporary file beside `path` (refused when `path` is one of
+    /// `inputs`).
+    pub fn create(path: &Path, header: &[String], inputs: &[&Path]) -> anyhow::Result<Self> {
+        let mut file = formats::AtomicFile::create_guarded(path, inputs).map_err(flat)?;
+        let head = header.join(",") + "\n";
+        file.writer()
+            .write_all(head.as_bytes())
+            .map_err(|e| write_error(path, e))?;
+        Ok(TableFile { file })
+    }
+
+    /// `n_rows` more rows, row k (from 0 in this call) produced by `fill(k, row)` and
+    /// formatted in parallel as [`write_csv_rows`] does.
+    pub fn append<F>(&mut self, n_rows: usize, fill: F) -> anyhow::Result<()>
+    where
+        F: Fn(usize, &mut RowWriter) + Sync,
+    {
+        let path = self.file.path().to_path_buf();
+        formats::blocks::write_row_blocks(self.file.writer(), n_rows, |k, line| {
             fill(
                 k,
                 &mut RowWriter {
@@ -97,9 +121,51 @@ where
             );
             line.push('\n');
         })
-        .map_err(err)
+        .map_err(|e| write_error(&path, e))
+    }
+
+    /// Puts the table in place.
+    pub fn commit(self) -> anyhow::Result<()> {
+        self.file.commit(false).map_err(flat)
+    }
+}
+
+fn write_error(path: &Path, e: std::io::Error) -> anyhow::Error {
+    flat(formats::FormatError::Invalid {
+        file: path.display().to_string(),
+        message: format!("cannot write: {e}"),
     })
-    .map_err(flat)
+}
+
+/// Row k of the kinematics table of `kin` (time, then per body q, q̇, q̈;
+/// [`natcoord::natural_csv_header`]).
+pub fn kinematics_row(time: &[f64], kin: &Kinematics, n: usize, k: usize, row: &mut RowWriter) {
+    row.push(time[k]);
+    for b in 0..n / natcoord::NB {
+        let r = k * n + natcoord::NB * b..k * n + natcoord::NB * (b + 1);
+        row.extend(&kin.q[r.clone()]);
+        row.extend(&kin.qd[r.clone()]);
+        row.extend(&kin.qdd[r]);
+    }
+}
+
+/// Row k of the joint-loads table of `d` (time, then every joint's loads,
+/// [`invdyn::loads_header`]; a frame not solved as `width` empty fields).
+pub fn loads_row(
+    model: &Model,
+    time: &[f64],
+    d: &TrialDynamics,
+    width: usize,
+    k: usize,
+    row: &mut RowWriter,
+) {
+    row.push(time[k]);
+    match d.frame(k) {
+        Some(fd) if fd.status == invdyn::DynStatus::Solved => {
+            invdyn::for_each_load(model, fd, |v| row.push(v));
+        }
+        _ => (0..width).for_each(|_| row.push(f64::NAN)),
+    }
 }
 
 /// Writes the kinematics table of `kin` (layout of `truth_natural.csv`,
@@ -114,13 +180,7 @@ pub fn write_kinematics_csv(
     let n = model.n_coords();
     let header = natcoord::natural_csv_header(model);
     write_csv_rows(path, &header, time.len(), inputs, |k, row| {
-        row.push(time[k]);
-        for b in 0..n / natcoord::NB {
-            let r = k * n + natcoord::NB * b..k * n + natcoord::NB * (b + 1);
-            row.extend(&kin.q[r.clone()]);
-            row.extend(&kin.qd[r.clone()]);
-            row.extend(&kin.qdd[r]);
-        }
+        kinematics_row(time, kin, n, k, row)
     })
 }
 
@@ -157,13 +217,7 @@ pub fn write_loads_csv(
     let width = header.len() - 1;
     let rows = time.len().min(d.len());
     write_csv_rows(path, &header, rows, inputs, |k, row| {
-        row.push(time[k]);
-        match d.frame(k) {
-            Some(fd) if fd.status == invdyn::DynStatus::Solved => {
-                invdyn::for_each_load(model, fd, |v| row.push(v));
-            }
-            _ => (0..width).for_each(|_| row.push(f64::NAN)),
-        }
+        loads_row(model, time, d, width, k, row)
     })
 }
 

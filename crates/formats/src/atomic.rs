@@ -35,41 +35,87 @@ fn write_atomic_with<F>(path: &Path, durable: bool, fill: F) -> Result<(), Forma
 where
     F: FnOnce(&mut (dyn Write + Send)) -> Result<(), FormatError>,
 {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let tmp = tempfile::Builder::new()
-        .prefix(".kinecon-")
-        .suffix(".tmp")
-        .tempfile_in(&dir)
-        .map_err(|e| FormatError::io(path, "cannot create a temporary file beside", e))?;
-    let (file, tmp_path) = tmp.into_parts();
-    let mut w = std::io::BufWriter::new(file);
-    fill(&mut w)?;
-    let file = w
-        .into_inner()
-        .map_err(|e| FormatError::io(path, "cannot write", e.into_error()))?;
-    if durable {
-        file.sync_all()
-            .map_err(|e| FormatError::io(path, "cannot write", e))?;
+    let mut file = AtomicFile::create(path)?;
+    fill(file.writer())?;
+    file.commit(durable)
+}
+
+/// A file written in parts (a table one block of rows at a time) and put in place whole, as
+/// [`write_atomic`] puts a file written at once: the parts go into a temporary file created
+/// beside `path`, renamed over it by [`AtomicFile::commit`]; dropped without a commit (an
+/// error, a panic), the temporary file is removed and `path` is left as it was.
+#[derive(Debug)]
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: tempfile::TempPath,
+    w: std::io::BufWriter<std::fs::File>,
+}
+
+impl AtomicFile {
+    /// The temporary file beside `path` (not checked against inputs: see
+    /// [`AtomicFile::create_guarded`]).
+    pub fn create(path: &Path) -> Result<AtomicFile, FormatError> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let tmp = tempfile::Builder::new()
+            .prefix(".kinecon-")
+            .suffix(".tmp")
+            .tempfile_in(&dir)
+            .map_err(|e| FormatError::io(path, "cannot create a temporary file beside", e))?;
+        let (file, tmp) = tmp.into_parts();
+        Ok(AtomicFile {
+            path: path.to_path_buf(),
+            tmp,
+            w: std::io::BufWriter::new(file),
+        })
     }
-    // The temporary file is created private (0600); an output gets ordinary permissions
-    // (0644 before the umask-free rename), or those of the file it replaces.
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        let mode = std::fs::metadata(path)
-            .map(|m| m.permissions().mode() & 0o777)
-            .unwrap_or(0o644);
-        file.set_permissions(std::fs::Permissions::from_mode(mode))
-            .map_err(|e| FormatError::io(path, "cannot set the permissions of", e))?;
+
+    /// [`AtomicFile::create`] after [`ensure_not_input`]`(path, inputs)`.
+    pub fn create_guarded(path: &Path, inputs: &[&Path]) -> Result<AtomicFile, FormatError> {
+        ensure_not_input(path, inputs)?;
+        AtomicFile::create(path)
     }
-    drop(file);
-    tmp_path
-        .persist(path)
-        .map_err(|e| FormatError::io(path, "cannot rename the temporary file to", e.error))?;
-    Ok(())
+
+    /// The file it becomes.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Where the parts are written (buffered).
+    pub fn writer(&mut self) -> &mut (dyn Write + Send) {
+        &mut self.w
+    }
+
+    /// Flushes the parts (synced to the disk when `durable`) and renames the temporary file
+    /// over the target.
+    pub fn commit(self, durable: bool) -> Result<(), FormatError> {
+        let AtomicFile { path, tmp, w } = self;
+        let path = path.as_path();
+        let file = w
+            .into_inner()
+            .map_err(|e| FormatError::io(path, "cannot write", e.into_error()))?;
+        if durable {
+            file.sync_all()
+                .map_err(|e| FormatError::io(path, "cannot write", e))?;
+        }
+        // The temporary file is created private (0600); an output gets ordinary permissions
+        // (0644 before the umask-free rename), or those of the file it replaces.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(path)
+                .map(|m| m.permissions().mode() & 0o777)
+                .unwrap_or(0o644);
+            file.set_permissions(std::fs::Permissions::from_mode(mode))
+                .map_err(|e| FormatError::io(path, "cannot set the permissions of", e))?;
+        }
+        drop(file);
+        tmp.persist(path)
+            .map_err(|e| FormatError::io(path, "cannot rename the temporary file to", e.error))?;
+        Ok(())
+    }
 }
 
 /// [`write_atomic`] after [`ensure_not_input`]`(path, inputs)`.

@@ -81,7 +81,9 @@ pub mod trc;
 mod trial;
 pub mod xml;
 
-pub use atomic::{ensure_not_input, write_atomic, write_atomic_guarded, write_atomic_synced};
+pub use atomic::{
+    ensure_not_input, write_atomic, write_atomic_guarded, write_atomic_synced, AtomicFile,
+};
 pub use c3d::{C3dTrial, ForcePlatform, PlatformData, PlatformOptions};
 pub use error::FormatError;
 pub use limits::{read_limited, MAX_DATA_FILE_BYTES, MAX_DOC_FILE_BYTES, MAX_STREAM_BYTES};

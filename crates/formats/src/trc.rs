@@ -472,17 +472,117 @@ fn write_rows(w: &mut (dyn std::io::Write + Send), trial: &MarkerTrial) -> std::
 /// coordinate).
 fn header(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
     trial.check(name)?;
+    check_finite(trial, name)?;
+    header_text(trial, name)
+}
+
+/// No infinite coordinate in `trial` (NaN is a gap).
+fn check_finite(trial: &MarkerTrial, name: &str) -> Result<(), FormatError> {
+    if trial.positions.iter().flatten().any(|v| v.is_infinite()) {
+        return Err(FormatError::invalid(name, "infinite coordinate"));
+    }
+    Ok(())
+}
+
+/// A TRC file written one block of frames at a time ([`TrcWriter::append`]) and put in place
+/// whole ([`TrcWriter::commit`]; see [`crate::AtomicFile`]): the text [`write`] gives the
+/// blocks joined.
+#[derive(Debug)]
+pub struct TrcWriter {
+    file: crate::AtomicFile,
+    labels: Vec<String>,
+    frames: usize,
+    first_frame: usize,
+    next_frame: usize,
+    name: String,
+}
+
+impl TrcWriter {
+    /// The header of `head` — its labels, rate, units, first frame and `n_frames` (the
+    /// whole file's; its positions are not read) — into a temporary file beside `path`,
+    /// refused when `path` is one of `inputs`.
+    pub fn create(
+        path: impl AsRef<Path>,
+        head: &MarkerTrial,
+        inputs: &[&Path],
+    ) -> Result<TrcWriter, FormatError> {
+        let path = path.as_ref();
+        let name = path
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let text = header_text(head, &name)?;
+        let mut file = crate::AtomicFile::create_guarded(path, inputs)?;
+        file.writer()
+            .write_all(text.as_bytes())
+            .map_err(|e| FormatError::io(path, "cannot write", e))?;
+        Ok(TrcWriter {
+            file,
+            labels: head.labels.clone(),
+            frames: head.n_frames,
+            first_frame: head.first_frame,
+            next_frame: head.first_frame,
+            name,
+        })
+    }
+
+    /// The rows of `block`: the next frames (its `first_frame` follows the last row written,
+    /// its labels are the header's).
+    pub fn append(&mut self, block: &MarkerTrial) -> Result<(), FormatError> {
+        block.check(&self.name)?;
+        check_finite(block, &self.name)?;
+        if block.labels != self.labels || block.first_frame != self.next_frame {
+            return Err(FormatError::invalid(
+                &self.name,
+                format!(
+                    "a block of frames from {} with {} markers does not follow frame {} of \
+                     the {} markers written",
+                    block.first_frame,
+                    block.labels.len(),
+                    self.next_frame,
+                    self.labels.len()
+                ),
+            ));
+        }
+        let path = self.file.path().to_path_buf();
+        write_rows(self.file.writer(), block)
+            .map_err(|e| FormatError::io(&path, "cannot write", e))?;
+        self.next_frame += block.n_frames;
+        Ok(())
+    }
+
+    /// Puts the file in place; refused when fewer or more frames were written than the
+    /// header declares.
+    pub fn commit(self) -> Result<(), FormatError> {
+        let written = self.next_frame - self.first_frame;
+        if written != self.frames {
+            return Err(FormatError::invalid(
+                &self.name,
+                format!(
+                    "{written} frames written, the header declares {}",
+                    self.frames
+                ),
+            ));
+        }
+        self.file.commit(false)
+    }
+}
+
+/// The header lines of `trial` from its labels, rate, units, first frame and frame count
+/// (checked: a positive rate, marker names that TRC can hold).
+fn header_text(trial: &MarkerTrial, name: &str) -> Result<String, FormatError> {
+    if !(trial.rate_hz.is_finite() && trial.rate_hz > 0.0) {
+        return Err(FormatError::invalid(
+            name,
+            format!("rate {} Hz is not a positive number", trial.rate_hz),
+        ));
+    }
     for l in &trial.labels {
         if l.is_empty() || l.contains(['\t', '\n', '\r']) || l.trim() != l {
             return Err(FormatError::invalid(
                 name,
                 format!("marker name `{l}` cannot be written to TRC (empty, blank-padded or has a tab/newline)"),
             ));
-        }
-    }
-    for p in &trial.positions {
-        if p.iter().any(|v| v.is_infinite()) {
-            return Err(FormatError::invalid(name, "infinite coordinate"));
         }
     }
     let m = trial.labels.len();

@@ -109,6 +109,46 @@ proptest! {
         prop_assert!(same_positions(&trc::parse(&text, "t.trc").unwrap().positions, &t.positions));
     }
 
+    /// A TRC written in blocks of frames (`TrcWriter`) is the file written whole, byte for
+    /// byte; a writer that got fewer frames than its header declares refuses to commit and
+    /// leaves nothing at the path.
+    #[test]
+    fn trc_written_in_blocks_is_the_file_written_whole(t in trial(), cut in 1usize..7) {
+        let dir = tempfile::tempdir().unwrap();
+        let (whole, parts) = (dir.path().join("whole.trc"), dir.path().join("parts.trc"));
+        trc::write(&whole, &t).unwrap();
+        let m = t.labels.len();
+        let mut w = trc::TrcWriter::create(&parts, &t, &[]).unwrap();
+        let step = t.n_frames.div_ceil(cut).max(1);
+        for start in (0..t.n_frames).step_by(step) {
+            let end = (start + step).min(t.n_frames);
+            let block = MarkerTrial {
+                first_frame: t.first_frame + start,
+                n_frames: end - start,
+                positions: t.positions[start * m..end * m].to_vec(),
+                ..t.clone()
+            };
+            w.append(&block).unwrap();
+        }
+        w.commit().unwrap();
+        // the header names the file: compare past the first line
+        let body = |p: &std::path::Path| {
+            let s = std::fs::read_to_string(p).unwrap();
+            s.split_once('\n').map(|(_, b)| b.to_string()).unwrap()
+        };
+        prop_assert_eq!(body(&whole), body(&parts));
+        if t.n_frames > 1 {
+            let short = dir.path().join("short.trc");
+            let mut w = trc::TrcWriter::create(&short, &t, &[]).unwrap();
+            let one = MarkerTrial { n_frames: 1, positions: t.positions[..m].to_vec(), ..t.clone() };
+            w.append(&one).unwrap();
+            let e = w.commit().unwrap_err().to_string();
+            prop_assert!(e.contains("1 frames written, the header declares"), "{}", e);
+            prop_assert!(!short.exists());
+            prop_assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary file left");
+        }
+    }
+
     #[test]
     fn mot_write_then_read(t in table(true)) {
         let dir = tempfile::tempdir().unwrap();

@@ -168,6 +168,20 @@ impl TrialDynamics {
         self.status.extend(other.status);
     }
 
+    /// The statuses and residuals of every frame without the loads and multipliers (each
+    /// frame's `joints` and `lambda` empty): what a per-frame record of a trial whose loads
+    /// were written elsewhere keeps.
+    pub fn without_loads(&self) -> TrialDynamics {
+        TrialDynamics {
+            n_joints: 0,
+            n_rows: 0,
+            joints: Vec::new(),
+            lambda: Vec::new(),
+            residuals: self.residuals.clone(),
+            status: self.status.clone(),
+        }
+    }
+
     /// Number of frames.
     pub fn len(&self) -> usize {
         self.status.len()
@@ -196,9 +210,13 @@ impl TrialDynamics {
     /// Frame `k < len()`.
     fn view(&self, k: usize) -> FrameView<'_> {
         let (js, rs) = (stride(self.n_joints), stride(self.n_rows));
+        // (a trial without loads, `without_loads`, has empty arrays)
         FrameView {
-            joints: &self.joints[k * js..k * js + self.n_joints],
-            lambda: &self.lambda[k * rs..k * rs + self.n_rows],
+            joints: self
+                .joints
+                .get(k * js..k * js + self.n_joints)
+                .unwrap_or(&[]),
+            lambda: self.lambda.get(k * rs..k * rs + self.n_rows).unwrap_or(&[]),
             residuals: self.residuals[k],
             status: self.status[k],
         }

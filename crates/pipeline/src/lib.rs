@@ -95,7 +95,7 @@ pub use outcome::{
     ChannelSmoothing, Kinematics, MarkerGaps, Outcome, ParameterReport, Streamed, TrialInput,
 };
 pub use outliers::{MarkerOutliers, TEMPORAL_RATIO, UNIT_CHECK_MIN_DISTANCE_M, UNIT_RATIO_LIMIT};
-pub use process::{process, process_streamed, process_with};
+pub use process::{process, process_streamed, process_with, Collector};
 pub use progress::{Observer, Stage};
 pub use settings::{
     OutlierSettings, ParameterSource, ProcessSettings, Sequence, Smoother, DEFAULT_BLOCK_FRAMES,

@@ -50,43 +50,16 @@ pub fn process_with(
     settings: &ProcessSettings,
     observer: &dyn Observer,
 ) -> Result<Outcome, PipelineError> {
-    let mut all = Collect::default();
+    let mut all = Collector::default();
     let s = process_streamed(model, input, settings, observer, &mut all)?;
-    let Collect {
-        corrected,
-        baseline,
-        ik_reports,
-        position_reports,
-        rate_reports,
-        loads,
-        baseline_loads,
-    } = all;
-    Ok(Outcome {
-        settings: s.settings,
-        time: s.time,
-        measured: s.measured,
-        corrected,
-        baseline,
-        model: s.model,
-        parameters: s.parameters,
-        ik_reports,
-        position_reports,
-        rate_reports,
-        loads,
-        baseline_loads,
-        gaps: s.gaps,
-        outliers: s.outliers,
-        flagged_frames: s.flagged_frames,
-        smoothing: s.smoothing,
-        timings: s.timings,
-        estimated_markers: s.estimated_markers,
-    })
+    Ok(all.into_outcome(s))
 }
 
-/// The blocks of a trial joined into whole-trial arrays (the first block's are taken as
-/// they are: a trial processed whole is not copied).
-#[derive(Default)]
-struct Collect {
+/// A [`BlockSink`] that joins the blocks of a trial into whole-trial arrays, the
+/// [`Outcome`] of [`process_with`] (the first block's are taken as they are: a trial
+/// processed whole is not copied).
+#[derive(Debug, Default)]
+pub struct Collector {
     corrected: Kinematics,
     baseline: Kinematics,
     ik_reports: Vec<FrameReport>,
@@ -96,7 +69,47 @@ struct Collect {
     baseline_loads: TrialDynamics,
 }
 
-impl BlockSink for Collect {
+impl Collector {
+    /// Frames collected so far.
+    pub fn frames(&self) -> usize {
+        self.loads.len()
+    }
+
+    /// The trial's [`Outcome`]: the blocks collected and the rest of `s`.
+    pub fn into_outcome(self, s: Streamed) -> Outcome {
+        let Collector {
+            corrected,
+            baseline,
+            ik_reports,
+            position_reports,
+            rate_reports,
+            loads,
+            baseline_loads,
+        } = self;
+        Outcome {
+            settings: s.settings,
+            time: s.time,
+            measured: s.measured,
+            corrected,
+            baseline,
+            model: s.model,
+            parameters: s.parameters,
+            ik_reports,
+            position_reports,
+            rate_reports,
+            loads,
+            baseline_loads,
+            gaps: s.gaps,
+            outliers: s.outliers,
+            flagged_frames: s.flagged_frames,
+            smoothing: s.smoothing,
+            timings: s.timings,
+            estimated_markers: s.estimated_markers,
+        }
+    }
+}
+
+impl BlockSink for Collector {
     fn block(&mut self, b: Block<'_>) -> Result<(), String> {
         for (all, part) in [
             (&mut self.corrected, b.corrected),
@@ -174,7 +187,7 @@ pub fn process_streamed(
 
     // 4–6. The filtered-only baseline (smoothing, then inverse dynamics) and the corrected
     // chain: whole (side by side, `branches`) or in blocks (`stream.rs`).
-    let streamed = crate::stream::streams(settings, frames);
+    let streamed = settings.streams(frames);
     let loads_per_frame = if streamed {
         Vec::new()
     } else {
@@ -232,6 +245,7 @@ fn whole_tail(
     let frames = cx.time.len();
     let block = Block {
         start: 0,
+        model: cx.model_used,
         time: cx.time,
         corrected: corr.kin,
         baseline: base.kin,

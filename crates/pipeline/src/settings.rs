@@ -272,6 +272,14 @@ impl ProcessSettings {
         Ok(())
     }
 
+    /// Whether a trial of `frames` frames is processed in blocks ([`crate::process_streamed`]):
+    /// the `joint_angles` sequence with the spline smoother, longer than `block_frames`.
+    pub fn streams(&self, frames: usize) -> bool {
+        self.sequence == Sequence::JointAngles
+            && matches!(self.smoother, Smoother::Spline(_))
+            && frames > self.block_frames
+    }
+
     /// The minimum number of frames the smoother needs at `rate_hz`.
     pub fn min_frames(&self, rate_hz: f64) -> usize {
         match &self.smoother {

@@ -2,7 +2,7 @@
 //! markers, its measured coordinates (eq. 19), the inverse kinematics' reports and the
 //! smoothed joint coordinates; the filtered-only and corrected kinematics, their projections
 //! (eqs. 20–22) and inverse dynamics (eq. 24) are computed one block of
-//! [`ProcessSettings::block_frames`] frames at a time and handed to a [`BlockSink`] (which
+//! [`crate::ProcessSettings::block_frames`] frames at a time and handed to a [`BlockSink`] (which
 //! writes them), so memory grows with the trial only by those whole-trial arrays — not by its
 //! outputs.
 //!
@@ -25,7 +25,7 @@
 use crate::outcome::{ChannelSmoothing, Kinematics};
 use crate::progress::{Laps, Stage};
 use crate::sequences::{drive_rows, prepare_joint_angles, TrialContext};
-use crate::settings::{ProcessSettings, Sequence, Smoother};
+use crate::settings::Smoother;
 use crate::smoothing::interleave;
 use crate::PipelineError;
 use invdyn::{ExternalForceSeries, InverseDynamics, TrialDynamics};
@@ -44,6 +44,8 @@ pub const OVERLAP_DECAYS: f64 = 36.0;
 pub struct Block<'a> {
     /// The trial's index of the block's first frame.
     pub start: usize,
+    /// The model with the constants used (its markers placed).
+    pub model: &'a natcoord::Model,
     /// Frame times, s.
     pub time: &'a [f64],
     /// The corrected kinematics (eqs. 20–22).
@@ -79,13 +81,6 @@ impl Block<'_> {
 pub trait BlockSink {
     /// The next block.
     fn block(&mut self, block: Block<'_>) -> Result<(), String>;
-}
-
-/// Whether `process_streamed` cuts this trial into blocks.
-pub(crate) fn streams(settings: &ProcessSettings, frames: usize) -> bool {
-    settings.sequence == Sequence::JointAngles
-        && matches!(settings.smoother, Smoother::Spline(_))
-        && frames > settings.block_frames
 }
 
 /// Seconds per stage summed over the blocks, told to the observer once each at the end.
@@ -160,6 +155,7 @@ pub(crate) fn stream_tail(
         sums.add(Stage::InverseDynamics, &mut clock);
         let block = Block {
             start,
+            model: cx.model_used,
             time: &cx.time[start..end],
             corrected: k,
             baseline,

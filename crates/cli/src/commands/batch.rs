@@ -331,37 +331,6 @@ struct Outcome {
     wall_s: f64,
 }
 
-/// RMS over the solved frames (finite loads) of the force magnitude of the model's joints to the ground
-/// that have six degrees of freedom (a free joint's reaction is the residual force the
-/// measured external loads leave unexplained); `None` when the model has none.
-fn residual_rms(o: &pipeline::Outcome) -> Option<f64> {
-    let free: Vec<usize> = o
-        .model
-        .joints()
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| j.kind == natcoord::JointKind::Free)
-        .map(|(k, _)| k)
-        .collect();
-    if free.is_empty() {
-        return None;
-    }
-    let (mut sum, mut n) = (0.0, 0usize);
-    for k in 0..o.time.len() {
-        if let Some(f) = o.loads.frame(k) {
-            for &j in &free {
-                let v = f.joints[j].force;
-                let m2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                if m2.is_finite() {
-                    sum += m2;
-                    n += 1;
-                }
-            }
-        }
-    }
-    (n > 0).then(|| (sum / n as f64).sqrt())
-}
-
 /// The summary of one processed trial.
 fn outcome_of(name: &str, p: &super::process::Processed, wall_s: f64) -> Outcome {
     let sm = cli::report::summary_json(&p.outcome);
@@ -374,7 +343,7 @@ fn outcome_of(name: &str, p: &super::process::Processed, wall_s: f64) -> Outcome
         converged: n("position_converged"),
         solved: n("dynamics_solved"),
         flagged: n("flagged_frames"),
-        residual_rms_n: residual_rms(&p.outcome),
+        residual_rms_n: p.free_residual_rms,
         wall_s,
     }
 }

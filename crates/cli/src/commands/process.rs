@@ -23,9 +23,7 @@ use cli::accuracy::{compare, Comparison, Truth};
 use filter::Cutoff;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use natcoord::Model;
-use pipeline::{
-    Kinematics, LoadedTrial, MarkerTrialExt, Outcome, ParameterSource, ProcessSettings, Sequence,
-};
+use pipeline::{LoadedTrial, MarkerTrialExt, Outcome, ParameterSource, ProcessSettings, Sequence};
 use projection::MetricKind;
 use serde_json::json;
 use std::io::IsTerminal;
@@ -190,8 +188,12 @@ pub fn resolve_settings(args: &Args) -> anyhow::Result<(ProcessSettings, Vec<Str
 /// Everything a run produced.
 #[derive(Debug)]
 pub struct Processed {
-    /// The pipeline's result.
+    /// The pipeline's result: whole, or for a trial processed in blocks whose results were
+    /// not kept (`cli::block_out`) its per-frame record only — `corrected` and `baseline`
+    /// empty, `loads` and `baseline_loads` with statuses and residuals but no joint loads.
     pub outcome: Outcome,
+    /// RMS over the frames of the free joints' residual force, N (`None`: no free joint).
+    pub free_residual_rms: Option<f64>,
     /// With `--truth`: the comparison.
     pub comparison: Option<Comparison>,
     /// Files written.
@@ -421,16 +423,48 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
 
     progress.stage("processing: gaps, smoothing, projection, inverse dynamics");
     let t_process = Instant::now();
-    let outcome = pipeline::process_with(&read.model, &read.loaded.input, &read.settings, progress)
-        .map_err(|e| {
-            let units = read.loaded.markers.trial.units.as_str();
-            anyhow::anyhow!("{e}{}", likely_unit(&e, units))
-        })
-        .with_context(|| format!("processing {}", args.markers.display()))?;
+    let frames = read.loaded.input.time.len();
+    // the whole trial's results are kept when the run needs them at the end (cli::block_out)
+    let keep_whole = !read.settings.streams(frames)
+        || args.truth.is_some()
+        || !gait::anatomy::anatomical_joints(&read.model).is_empty();
+    let mut tables = cli::block_out::BlockOutputs::create(
+        &read.model,
+        &read.loaded.markers.trial,
+        frames,
+        &rargs.out,
+        &inputs,
+        keep_whole,
+    )?;
+    let streamed = pipeline::process_streamed(
+        &read.model,
+        &read.loaded.input,
+        &read.settings,
+        progress,
+        &mut tables,
+    )
+    .map_err(|e| {
+        let units = read.loaded.markers.trial.units.as_str();
+        anyhow::anyhow!("{e}{}", likely_unit(&e, units))
+    })
+    .with_context(|| format!("processing {}", args.markers.display()))?;
+    let blocks = streamed.blocks;
+    let fin = tables.finish(streamed)?;
     // wall time of the whole processing (its stages overlap: the filtered-only branch runs
-    // beside the corrected one)
-    io_timings.push(("processing".into(), t_process.elapsed().as_secs_f64()));
-    // the anatomical angles and moments, before anything is written
+    // beside the corrected one), without the tables written as its blocks came
+    io_timings.push((
+        "processing".into(),
+        t_process.elapsed().as_secs_f64() - fin.seconds,
+    ));
+    if !fin.whole {
+        read.notes.push(format!(
+            "the trial's {frames} frames were processed in {blocks} blocks of at most {} \
+             (block_frames): the tables hold every frame, the plots show the first block",
+            read.settings.block_frames
+        ));
+    }
+    let outcome = fin.outcome;
+    // the anatomical angles and moments, before anything else is written
     let t_anat = Instant::now();
     let anatomical = cli::anatomical::tables(&outcome.model, &outcome, args.moments_in, args.mass)?;
     let cycles = match &anatomical {
@@ -447,24 +481,25 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
     progress.done();
 
     progress.stage("writing tables");
-    // the measured markers are no longer needed: their memory takes the corrected ones
     let flag_reasons = cli::report::flagged_reasons(
         &read.model,
         &read.loaded.input.markers,
         &outcome.flagged_frames,
     );
-    let spare = std::mem::take(&mut read.loaded.input.markers);
+    read.loaded.input.markers = Vec::new();
     let out = Outputs {
         args,
         read: &read,
         outcome: &outcome,
+        plotted: fin.plotted.as_ref().unwrap_or(&outcome),
         inputs: &inputs,
         anatomical: &anatomical,
         cycles: &cycles,
         flag_reasons: &flag_reasons,
         dir: &rargs.out,
     };
-    let written = out.write(spare, &mut io_timings)?;
+    let mut written = out.write(&mut io_timings, fin.seconds)?;
+    written.files.splice(0..0, fin.files);
     progress.done();
 
     progress.stage("report");
@@ -483,6 +518,7 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
 
     Ok(Processed {
         outcome,
+        free_residual_rms: fin.free_residual_rms,
         comparison: written.comparison,
         outputs,
         notes: read.notes,
@@ -600,6 +636,8 @@ struct Outputs<'a> {
     args: &'a Args,
     read: &'a Read,
     outcome: &'a Outcome,
+    /// What the plots show: the outcome, or the first block of a trial not kept whole.
+    plotted: &'a Outcome,
     inputs: &'a [&'a Path],
     /// The anatomical tables, or why there are none.
     anatomical: &'a Result<gait::GaitTables, String>,
@@ -620,19 +658,11 @@ struct Written {
 }
 
 impl Outputs<'_> {
-    /// Writes every table, the corrected markers and the plots, concurrently (each whole,
-    /// through a temporary file and a rename); `spare` is memory for the corrected markers.
-    fn write(
-        &self,
-        spare: Vec<[f64; 3]>,
-        io_timings: &mut Vec<(String, f64)>,
-    ) -> anyhow::Result<Written> {
+    /// Writes the per-frame record, the anatomical tables, the gait cycles and the plots,
+    /// concurrently (each whole, through a temporary file and a rename; the kinematics,
+    /// loads and corrected markers were written block by block, `tables_s` seconds).
+    fn write(&self, io_timings: &mut Vec<(String, f64)>, tables_s: f64) -> anyhow::Result<Written> {
         let (out, outcome) = (self.dir, self.outcome);
-        let fo = out.join("filtered_only");
-        for d in [out, &fo] {
-            std::fs::create_dir_all(d)
-                .with_context(|| format!("cannot create the output directory {}", d.display()))?;
-        }
         let t_write = Instant::now();
         let comparison = self
             .read
@@ -641,14 +671,10 @@ impl Outputs<'_> {
             .map(|tr| compare(&self.read.model, outcome, tr, self.args.trim_s));
         // One thread per output: the formatting inside runs on the rayon pool, while a
         // thread that waits for its file to be written blocks no worker.
-        let (trc, frames, anat, corr, base, plots, frames_json) = std::thread::scope(|sc| {
+        let (frames, anat, plots, frames_json) = std::thread::scope(|sc| {
             // the per-frame columns of report.json, serialized beside the tables
             let frames_json = sc.spawn(|| on_pool(|| cli::report::frames_columns(outcome)));
-            let trc = sc.spawn(|| self.write_trc(spare));
             let frames = sc.spawn(|| self.write_frames());
-            let corr = sc.spawn(|| self.write_pair(out, &outcome.corrected, &outcome.loads));
-            let base =
-                sc.spawn(|| self.write_pair(&fo, &outcome.baseline, &outcome.baseline_loads));
             let plots = sc.spawn(|| self.write_plots());
             let anat = sc.spawn(|| {
                 let mut files = match self.anatomical {
@@ -669,11 +695,8 @@ impl Outputs<'_> {
                     .unwrap_or_else(|_| Err(anyhow::anyhow!("an output writer panicked")))
             };
             (
-                join(trc),
                 join(frames),
                 join(anat),
-                join(corr),
-                join(base),
                 plots
                     .join()
                     .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
@@ -684,13 +707,13 @@ impl Outputs<'_> {
         });
         let frames_json = frames_json??;
         let mut files = Vec::new();
-        files.extend(trc?);
-        files.extend(corr?);
-        files.extend(base?);
         files.extend(frames?);
         files.extend(anat?);
         let (plot_files, plot_s) = plots?;
-        io_timings.push(("write_outputs".into(), t_write.elapsed().as_secs_f64()));
+        io_timings.push((
+            "write_outputs".into(),
+            tables_s + t_write.elapsed().as_secs_f64(),
+        ));
         if !self.args.no_plots {
             io_timings.push(("plots".into(), plot_s));
         }
@@ -700,50 +723,6 @@ impl Outputs<'_> {
             files,
             frames_json,
         })
-    }
-
-    /// `markers_corrected.trc`: the model's markers of the corrected kinematics, in the
-    /// units, rate and frame numbers of the marker file.
-    fn write_trc(&self, spare: Vec<[f64; 3]>) -> anyhow::Result<Vec<PathBuf>> {
-        let trc_path = self.dir.join("markers_corrected.trc");
-        let trial = &self.read.loaded.markers.trial;
-        formats::ensure_not_input(&trc_path, self.inputs)?;
-        // computed on a pool thread (see `on_pool`), written from this one
-        let corrected_markers = on_pool(|| {
-            pipeline::markers_of(
-                &self.outcome.model,
-                &self.outcome.corrected.q,
-                (trial.rate_hz, trial.first_frame, trial.units),
-                spare,
-            )
-        });
-        formats::trc::write(&trc_path, &corrected_markers).map_err(cli::io::flat)?;
-        Ok(vec![trc_path])
-    }
-
-    /// `kinematics.csv` and `joint_loads.csv` of `kin` and `loads` into `dir`.
-    fn write_pair(
-        &self,
-        dir: &Path,
-        kin: &Kinematics,
-        loads: &invdyn::TrialDynamics,
-    ) -> anyhow::Result<Vec<PathBuf>> {
-        let (om, time, inputs) = (&self.outcome.model, &self.outcome.time, self.inputs);
-        let kp = dir.join("kinematics.csv");
-        let lp = dir.join("joint_loads.csv");
-        // two threads of their own (not the pool's): each writes its file while the pool
-        // formats the next rows (`formats::blocks`)
-        let (a, b) = std::thread::scope(|sc| {
-            let loads_file = sc.spawn(|| cli::io::write_loads_csv(&lp, om, time, loads, inputs));
-            let a = cli::io::write_kinematics_csv(&kp, &self.read.model, time, kin, inputs);
-            let b = loads_file
-                .join()
-                .unwrap_or_else(|_| Err(anyhow::anyhow!("the joint-loads writer panicked")));
-            (a, b)
-        });
-        a?;
-        b?;
-        Ok(vec![kp, lp])
     }
 
     /// `frames.csv`: the per-frame report.
@@ -771,7 +750,7 @@ impl Outputs<'_> {
             cli::plots::write_plots(
                 &plot_dir,
                 &self.read.model,
-                self.outcome,
+                self.plotted,
                 self.read.truth.as_ref(),
                 self.inputs,
             )
