@@ -4,7 +4,7 @@
 //! temporary file of the output set and put in place whole at the end
 //! ([`formats::AtomicFile`]).
 //!
-//! What stays in memory after a block is written ([`Kept`]): the whole trial's results when
+//! What stays in memory after a block is written ([`Keep`]): the whole trial's results when
 //! the run needs them at the end — a trial processed whole (one block), `--truth` (the
 //! comparison), a model with anatomical frames (angles, moments, powers and gait cycles are
 //! whole-trial analyses) — and otherwise only the per-frame record (statuses, iterations,
@@ -35,6 +35,18 @@ pub struct BlockOutputs {
     seconds: f64,
 }
 
+/// What a run asks to keep of its blocks (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Keep {
+    /// Every block's results.
+    Whole,
+    /// The per-frame record, and the first block when `first_block` (for the plots).
+    Record {
+        /// Keep the first block.
+        first_block: bool,
+    },
+}
+
 /// What a run keeps of its blocks (module docs).
 enum Kept {
     /// Every block, joined.
@@ -52,7 +64,25 @@ struct Record {
     rate_reports: Vec<RatesReport>,
     loads: TrialDynamics,
     baseline_loads: TrialDynamics,
+    /// Keep the first block.
+    keep_first: bool,
     first: Option<Collector>,
+}
+
+impl Record {
+    /// Room for `frames` frames (the record grows once, not by doubling).
+    fn with_capacity(frames: usize, keep_first: bool) -> Record {
+        let mut r = Record {
+            ik_reports: Vec::with_capacity(frames),
+            position_reports: Vec::with_capacity(frames),
+            rate_reports: Vec::with_capacity(frames),
+            keep_first,
+            ..Record::default()
+        };
+        r.loads.reserve(frames);
+        r.baseline_loads.reserve(frames);
+        r
+    }
 }
 
 /// Σ|F|² and the count over the frames of every free joint's residual force (the pelvis
@@ -104,14 +134,14 @@ pub struct Finished {
 
 impl BlockOutputs {
     /// Opens the tables in `dir` (and `dir/filtered_only`, created), refusing any that would
-    /// replace one of `inputs`. `keep_whole`: keep every block's results (module docs).
+    /// replace one of `inputs`. `keep`: what to keep of the blocks (module docs).
     pub fn create(
         model: &Model,
         trial: &formats::MarkerTrial,
         frames: usize,
         dir: &Path,
         inputs: &[&Path],
-        keep_whole: bool,
+        keep: Keep,
     ) -> anyhow::Result<BlockOutputs> {
         let fo = dir.join("filtered_only");
         for d in [dir, &fo] {
@@ -152,10 +182,11 @@ impl BlockOutputs {
             spare: Vec::new(),
             files,
             residual: ResidualSum::default(),
-            kept: if keep_whole {
-                Kept::Whole(Box::default())
-            } else {
-                Kept::Record(Box::default())
+            kept: match keep {
+                Keep::Whole => Kept::Whole(Box::default()),
+                Keep::Record { first_block } => {
+                    Kept::Record(Box::new(Record::with_capacity(frames, first_block)))
+                }
             },
             seconds: 0.0,
         })
@@ -211,7 +242,7 @@ impl BlockOutputs {
                 r.rate_reports.extend_from_slice(&b.rate_reports);
                 r.loads.append(b.loads.without_loads());
                 r.baseline_loads.append(b.baseline_loads.without_loads());
-                if r.first.is_none() {
+                if r.keep_first && r.first.is_none() {
                     let mut first = Collector::default();
                     first.block(b)?;
                     r.first = Some(first);

@@ -255,97 +255,134 @@ pub fn problem_frames_json(o: &Outcome) -> Vec<Value> {
         .collect()
 }
 
+/// A column of the per-frame record serialized from a function of the frame (no vector of
+/// the column is built).
+struct Col<'a, T>(usize, &'a (dyn Fn(usize) -> T + Sync));
+
+impl<T: serde::Serialize> serde::Serialize for Col<'_, T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq((0..self.0).map(self.1))
+    }
+}
+
 /// Per-stage columns of the per-frame record (one entry per frame; `None` where the stage
 /// did not run).
 #[derive(serde::Serialize)]
-struct StageColumns {
-    status: Vec<Option<FrameStatus>>,
-    iterations: Vec<Option<usize>>,
-    before: Vec<f64>,
-    after: Vec<f64>,
-}
-
-impl StageColumns {
-    fn of<'a>(frames: usize, get: impl Fn(usize) -> Option<&'a FrameReport>) -> StageColumns {
-        let r: Vec<Option<&FrameReport>> = (0..frames).map(get).collect();
-        StageColumns {
-            status: r.iter().map(|x| x.map(|x| x.status)).collect(),
-            iterations: r.iter().map(|x| x.map(|x| x.iterations)).collect(),
-            before: r
-                .iter()
-                .map(|x| x.map_or(f64::NAN, |x| x.max_violation_before))
-                .collect(),
-            after: r
-                .iter()
-                .map(|x| x.map_or(f64::NAN, |x| x.max_violation_after))
-                .collect(),
-        }
-    }
+struct StageColumns<'a> {
+    status: Col<'a, Option<FrameStatus>>,
+    iterations: Col<'a, Option<usize>>,
+    before: Col<'a, f64>,
+    after: Col<'a, f64>,
 }
 
 /// Inverse-dynamics columns of the per-frame record.
 #[derive(serde::Serialize)]
-struct DynColumns {
-    status: Vec<Option<invdyn::DynStatus>>,
-    equations_of_motion: Vec<f64>,
-    position: Vec<f64>,
-    velocity: Vec<f64>,
-    acceleration: Vec<f64>,
+struct DynColumns<'a> {
+    status: Col<'a, Option<invdyn::DynStatus>>,
+    equations_of_motion: Col<'a, f64>,
+    position: Col<'a, f64>,
+    velocity: Col<'a, f64>,
+    acceleration: Col<'a, f64>,
 }
 
-impl DynColumns {
-    fn of(frames: usize, d: &invdyn::TrialDynamics) -> DynColumns {
-        let f: Vec<Option<invdyn::FrameView>> = (0..frames).map(|k| d.frame(k)).collect();
-        let res = |g: fn(&invdyn::FrameResiduals) -> f64| -> Vec<f64> {
-            f.iter()
-                .map(|x| x.map_or(f64::NAN, |x| g(&x.residuals)))
-                .collect()
-        };
-        DynColumns {
-            status: f.iter().map(|x| x.map(|x| x.status)).collect(),
-            equations_of_motion: res(|r| r.equations_of_motion),
-            position: res(|r| r.position),
-            velocity: res(|r| r.velocity),
-            acceleration: res(|r| r.acceleration),
-        }
-    }
+/// The stage's report of frame k.
+type ReportOf<'a> = &'a (dyn Fn(usize) -> Option<&'a FrameReport> + Sync);
+
+/// The columns of one projection stage, `get` giving a frame's report.
+fn stage_json<'a>(
+    w: &mut dyn std::io::Write,
+    n: usize,
+    get: ReportOf<'a>,
+) -> serde_json::Result<()> {
+    let status = |k: usize| get(k).map(|r| r.status);
+    let iterations = |k: usize| get(k).map(|r| r.iterations);
+    let before = |k: usize| get(k).map_or(f64::NAN, |r| r.max_violation_before);
+    let after = |k: usize| get(k).map_or(f64::NAN, |r| r.max_violation_after);
+    serde_json::to_writer(
+        w,
+        &StageColumns {
+            status: Col(n, &status),
+            iterations: Col(n, &iterations),
+            before: Col(n, &before),
+            after: Col(n, &after),
+        },
+    )
+}
+
+/// The columns of one inverse dynamics.
+fn dyn_json(
+    w: &mut dyn std::io::Write,
+    n: usize,
+    d: &invdyn::TrialDynamics,
+) -> serde_json::Result<()> {
+    let res = |k: usize, g: fn(&invdyn::FrameResiduals) -> f64| {
+        d.frame(k).map_or(f64::NAN, |x| g(&x.residuals))
+    };
+    let status = |k: usize| d.frame(k).map(|x| x.status);
+    let eom = |k: usize| res(k, |r| r.equations_of_motion);
+    let position = |k: usize| res(k, |r| r.position);
+    let velocity = |k: usize| res(k, |r| r.velocity);
+    let acceleration = |k: usize| res(k, |r| r.acceleration);
+    serde_json::to_writer(
+        w,
+        &DynColumns {
+            status: Col(n, &status),
+            equations_of_motion: Col(n, &eom),
+            position: Col(n, &position),
+            velocity: Col(n, &velocity),
+            acceleration: Col(n, &acceleration),
+        },
+    )
 }
 
 /// The per-frame record of report.json, column by column (compact for long trials): for
 /// every frame its number, time and flag; per stage (ik, position, velocity, acceleration)
 /// status, iterations and max|C| before/after; per inverse dynamics (corrected,
-/// filtered-only) status and residuals. Non-finite values are `null`. Returned as compact
-/// JSON text, serialized straight from the columns (no tree of values for 6001 × 30 numbers).
-pub fn frames_columns(o: &Outcome) -> serde_json::Result<String> {
-    #[derive(serde::Serialize)]
-    struct Columns<'a> {
-        frame: Vec<usize>,
-        time: &'a [f64],
-        flagged: Vec<bool>,
-        ik: StageColumns,
-        position: StageColumns,
-        velocity: StageColumns,
-        acceleration: StageColumns,
-        dynamics: DynColumns,
-        dynamics_filtered_only: DynColumns,
-    }
+/// filtered-only) status and residuals. Non-finite values are `null`. Written straight into
+/// `w` as compact JSON, one column after the other, each serialized from the outcome (no
+/// column and no text of the record is built).
+pub fn write_frames_columns(o: &Outcome, w: &mut dyn std::io::Write) -> serde_json::Result<()> {
     let n = o.time.len();
-    let c = Columns {
-        frame: (0..n).collect(),
-        time: &o.time,
-        flagged: (0..n)
-            .map(|k| o.flagged_frames.binary_search(&k).is_ok())
-            .collect(),
-        ik: StageColumns::of(n, |k| o.ik_reports.get(k)),
-        position: StageColumns::of(n, |k| o.position_reports.get(k)),
-        velocity: StageColumns::of(n, |k| o.rate_reports.get(k).map(|r| &r.velocity)),
-        acceleration: StageColumns::of(n, |k| o.rate_reports.get(k).map(|r| &r.acceleration)),
-        dynamics: DynColumns::of(n, &o.loads),
-        dynamics_filtered_only: DynColumns::of(n, &o.baseline_loads),
+    let frame = |k: usize| k;
+    let flagged = |k: usize| o.flagged_frames.binary_search(&k).is_ok();
+    let head = |w: &mut dyn std::io::Write, key: &str, first: bool| -> serde_json::Result<()> {
+        let sep = if first { "{" } else { "," };
+        write!(w, "{sep}\"{key}\":").map_err(serde_json::Error::io)
     };
-    // ≈ 430 bytes a frame: sized once instead of grown by doubling
-    let mut out = Vec::with_capacity(512 * n + 1024);
-    serde_json::to_writer(&mut out, &c)?;
+    head(w, "frame", true)?;
+    serde_json::to_writer(&mut *w, &Col(n, &frame))?;
+    head(w, "time", false)?;
+    serde_json::to_writer(&mut *w, &o.time)?;
+    head(w, "flagged", false)?;
+    serde_json::to_writer(&mut *w, &Col(n, &flagged))?;
+    let ik = |k: usize| o.ik_reports.get(k);
+    let position = |k: usize| o.position_reports.get(k);
+    let velocity = |k: usize| o.rate_reports.get(k).map(|r| &r.velocity);
+    let acceleration = |k: usize| o.rate_reports.get(k).map(|r| &r.acceleration);
+    let stages: [(&str, ReportOf<'_>); 4] = [
+        ("ik", &ik),
+        ("position", &position),
+        ("velocity", &velocity),
+        ("acceleration", &acceleration),
+    ];
+    for (key, get) in stages {
+        head(w, key, false)?;
+        stage_json(w, n, get)?;
+    }
+    for (key, d) in [
+        ("dynamics", &o.loads),
+        ("dynamics_filtered_only", &o.baseline_loads),
+    ] {
+        head(w, key, false)?;
+        dyn_json(w, n, d)?;
+    }
+    write!(w, "}}").map_err(serde_json::Error::io)
+}
+
+/// [`write_frames_columns`] as text.
+pub fn frames_columns(o: &Outcome) -> serde_json::Result<String> {
+    let mut out = Vec::new();
+    write_frames_columns(o, &mut out)?;
     Ok(String::from_utf8(out).unwrap_or_default())
 }
 

@@ -87,10 +87,11 @@ fn a_trial_beyond_the_memory_budget_is_refused_naming_both() {
         .expect("run");
     let e = stderr(&o);
     assert!(!o.status.success(), "{e}");
-    // 48 coordinates, 13 markers: 10⁶ · (140·48 + 72·13 + 1100) · 1.25 B = 10.9 GB; 1 GiB
+    // 48 coordinates, 13 markers, in blocks of 32 768 frames (the default): 10⁶ · (16·48 +
+    // 48·13 + 300) · 1.25 B + one block processed whole (32 768 · 10 945 B) = 2.47 GB; 1 GiB
     assert!(
         e.contains(
-            "the trial has 1000000 frames; processing needs about 10.9 GB, 1.1 GB are available"
+            "the trial has 1000000 frames; processing needs about 2.5 GB, 1.1 GB are available"
         ),
         "{e}"
     );

@@ -127,4 +127,6 @@ pub use gaps::{filter_channel_with_gaps, GapFiltered, GapPolicy, GapReport, Spli
 pub use residual::{residual_analysis, ResidualAnalysis, ResidualOptions};
 pub use settings::{filter_channels_parallel, ChannelOutput, Cutoff, FilterSettings};
 pub use smooth::{shared_log_lambda, smooth_spline, Smoothed, SplineSettings};
-pub use smooth_lanes::{smooth_splines, smooth_table_columns, ChannelFit, SmoothedTable};
+pub use smooth_lanes::{
+    smooth_splines, smooth_table_columns, spline_fits, ChannelFit, SmoothedTable,
+};

@@ -485,7 +485,7 @@ fn check_finite(trial: &MarkerTrial, name: &str) -> Result<(), FormatError> {
 }
 
 /// A TRC file written one block of frames at a time ([`TrcWriter::append`]) and put in place
-/// whole ([`TrcWriter::commit`]; see [`crate::AtomicFile`]): the text [`write`] gives the
+/// whole ([`TrcWriter::commit`]; see [`crate::AtomicFile`]): the text [`write()`] gives the
 /// blocks joined.
 #[derive(Debug)]
 pub struct TrcWriter {

@@ -182,6 +182,14 @@ impl TrialDynamics {
         }
     }
 
+    /// Room for `frames` more frames reserved (a trial joined block by block grows once).
+    pub fn reserve(&mut self, frames: usize) {
+        self.joints.reserve(frames * stride(self.n_joints));
+        self.lambda.reserve(frames * stride(self.n_rows));
+        self.residuals.reserve(frames);
+        self.status.reserve(frames);
+    }
+
     /// Number of frames.
     pub fn len(&self) -> usize {
         self.status.len()

@@ -24,6 +24,19 @@ pub const BYTES_PER_MARKER: u64 = 72;
 /// Bytes per frame whatever the model: the report's per-frame columns, flags, times.
 pub const BYTES_PER_FRAME_BASE: u64 = 1_100;
 
+/// Bytes per frame and natural coordinate of a trial processed in blocks
+/// ([`crate::process_streamed`]): the measured and the inverse-kinematics coordinates, whole.
+pub const STREAMED_BYTES_PER_COORDINATE: u64 = 16;
+
+/// Bytes per frame and model marker of a trial processed in blocks: the file's markers
+/// (while it is read) and the model-ordered ones (2 × 24 B).
+pub const STREAMED_BYTES_PER_MARKER: u64 = 48;
+
+/// Bytes per frame whatever the model, processed in blocks: the per-frame record (the
+/// projections' reports, the inverse dynamics' statuses and residuals), times, flags and the
+/// joint coordinates.
+pub const STREAMED_BYTES_PER_FRAME_BASE: u64 = 300;
+
 /// Factor on the sum above (allocator slack, vectors grown by doubling).
 pub const SAFETY_FACTOR: f64 = 1.25;
 
@@ -88,13 +101,27 @@ fn gb(bytes: u64) -> String {
     }
 }
 
-/// Estimated peak bytes of `process` on `frames` frames of `model`:
-/// frames × (140 B · coordinates + 72 B · markers + 1100 B) × 1.25.
-pub fn process_bytes(model: &Model, frames: usize) -> u64 {
-    let per_frame = BYTES_PER_COORDINATE * model.n_coords() as u64
-        + BYTES_PER_MARKER * model.markers().len() as u64
-        + BYTES_PER_FRAME_BASE;
-    (per_frame as f64 * frames as f64 * SAFETY_FACTOR) as u64
+/// Estimated peak bytes of `process` on `frames` frames of `model`. Processed whole:
+/// frames × (140 B · coordinates + 72 B · markers + 1100 B) × 1.25. In blocks of
+/// `block` frames (`Some(block)` when the run would stream a trial longer than a block and
+/// keep only its per-frame record, [`crate::ProcessSettings::streaming_block`]) and
+/// `frames > block`: frames × (16 B · coordinates + 48 B · markers + 300 B) × 1.25, plus
+/// one block processed whole.
+pub fn process_bytes(model: &Model, frames: usize, block: Option<usize>) -> u64 {
+    let (n, nm) = (model.n_coords() as u64, model.markers().len() as u64);
+    let whole = |frames: usize| {
+        let per_frame = BYTES_PER_COORDINATE * n + BYTES_PER_MARKER * nm + BYTES_PER_FRAME_BASE;
+        (per_frame as f64 * frames as f64 * SAFETY_FACTOR) as u64
+    };
+    match block {
+        Some(b) if frames > b => {
+            let per_frame = STREAMED_BYTES_PER_COORDINATE * n
+                + STREAMED_BYTES_PER_MARKER * nm
+                + STREAMED_BYTES_PER_FRAME_BASE;
+            (per_frame as f64 * frames as f64 * SAFETY_FACTOR) as u64 + whole(b)
+        }
+        _ => whole(frames),
+    }
 }
 
 /// The memory a run may use, bytes, and where the figure comes from: the smaller of
@@ -142,9 +169,10 @@ pub fn check_frames_with(
     model: &Model,
     frames: usize,
     file: &str,
+    block: Option<usize>,
     available: Option<(u64, String)>,
 ) -> Result<(), BudgetError> {
-    let needed = process_bytes(model, frames);
+    let needed = process_bytes(model, frames, block);
     if frames > MAX_FRAMES {
         return Err(BudgetError::TooManyFrames {
             file: file.to_string(),
@@ -178,8 +206,13 @@ pub fn check_bytes(
 }
 
 /// [`check_frames_with`] against the machine's available memory ([`available_bytes`]).
-pub fn check_frames(model: &Model, frames: usize, file: &str) -> Result<(), BudgetError> {
-    check_frames_with(model, frames, file, available_bytes()?)
+pub fn check_frames(
+    model: &Model,
+    frames: usize,
+    file: &str,
+    block: Option<usize>,
+) -> Result<(), BudgetError> {
+    check_frames_with(model, frames, file, block, available_bytes()?)
 }
 
 /// The frame count a marker file's header declares, read from its first lines without
@@ -203,9 +236,13 @@ pub fn declared_frames(path: &Path) -> Option<usize> {
 }
 
 /// Checks the frames a marker file declares ([`declared_frames`]) before it is read.
-pub fn check_marker_file(model: &Model, path: &Path) -> Result<(), BudgetError> {
+pub fn check_marker_file(
+    model: &Model,
+    path: &Path,
+    block: Option<usize>,
+) -> Result<(), BudgetError> {
     match declared_frames(path) {
-        Some(frames) => check_frames(model, frames, &path.display().to_string()),
+        Some(frames) => check_frames(model, frames, &path.display().to_string(), block),
         None => Ok(()),
     }
 }
@@ -227,22 +264,47 @@ mod tests {
         let m = four_dof();
         // 48 coordinates, 13 markers: (140·48 + 72·13 + 1100) · 1.25 = 8756 · 1.25 = 10 945 B a frame
         assert_eq!((m.n_coords(), m.markers().len()), (48, 13));
-        assert_eq!(process_bytes(&m, 1_000_000), 10_945_000_000);
+        assert_eq!(process_bytes(&m, 1_000_000, None), 10_945_000_000);
+        // in blocks of 32 768: (16·48 + 48·13 + 300) · 1.25 = 2115 B a frame, plus a block
+        // processed whole (32 768 × 10 945 B)
+        assert_eq!(
+            process_bytes(&m, 1_000_000, Some(32_768)),
+            2_115_000_000 + 358_645_760
+        );
+        // a trial no longer than a block is processed whole
+        assert_eq!(
+            process_bytes(&m, 30_000, Some(32_768)),
+            process_bytes(&m, 30_000, None)
+        );
     }
 
     #[test]
     fn refusals_name_frames_memory_and_cap() {
         let m = four_dof();
-        let e = check_frames_with(&m, 1_000_000, "t.trc", Some((2_000_000_000, "x".into())))
-            .expect_err("10.9 GB > 2 GB");
+        let e = check_frames_with(
+            &m,
+            1_000_000,
+            "t.trc",
+            None,
+            Some((2_000_000_000, "x".into())),
+        )
+        .expect_err("10.9 GB > 2 GB");
         let s = e.to_string();
         assert!(s.contains("t.trc") && s.contains("1000000 frames"), "{s}");
         assert!(s.contains("about 10.9 GB, 2.0 GB are available"), "{s}");
-        assert!(
-            check_frames_with(&m, 1_000_000, "t.trc", Some((20_000_000_000, "x".into()))).is_ok()
-        );
-        assert!(check_frames_with(&m, 1_000_000, "t.trc", None).is_ok());
-        let e = check_frames_with(&m, 10_000_000, "t.trc", None).expect_err("cap");
+        assert!(check_frames_with(
+            &m,
+            1_000_000,
+            "t.trc",
+            None,
+            Some((20_000_000_000, "x".into()))
+        )
+        .is_ok());
+        assert!(check_frames_with(&m, 1_000_000, "t.trc", None, None).is_ok());
+        // the same trial in blocks fits in 2.5 GB
+        let blocks = Some((2_500_000_000, "x".into()));
+        assert!(check_frames_with(&m, 1_000_000, "t.trc", Some(32_768), blocks).is_ok());
+        let e = check_frames_with(&m, 10_000_000, "t.trc", Some(32_768), None).expect_err("cap");
         assert!(e.to_string().contains("pipeline::MAX_FRAMES"), "{e}");
     }
 

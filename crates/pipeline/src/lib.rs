@@ -81,7 +81,8 @@ mod stream;
 pub use budget::{
     available_bytes, check_bytes, check_frames, check_frames_with, check_marker_file,
     declared_frames, process_bytes, BudgetError, BYTES_PER_COORDINATE, BYTES_PER_FRAME_BASE,
-    BYTES_PER_MARKER, MAX_FRAMES, MEMORY_LIMIT_VAR, SAFETY_FACTOR,
+    BYTES_PER_MARKER, MAX_FRAMES, MEMORY_LIMIT_VAR, SAFETY_FACTOR, STREAMED_BYTES_PER_COORDINATE,
+    STREAMED_BYTES_PER_FRAME_BASE, STREAMED_BYTES_PER_MARKER,
 };
 pub use error::{InputError, PipelineError};
 pub use input::{

@@ -237,6 +237,15 @@ fn joint_angles(
 ) -> Result<Consistent, PipelineError> {
     let n = cx.model.n_coords();
     let mut prep = prepare_joint_angles(cx, laps)?;
+    let (sm, info) = smooth_all(
+        &prep.coords,
+        prep.nx,
+        cx.dt,
+        cx.rate_hz,
+        &cx.settings.smoother,
+        prep.chain.coordinate_names(),
+    )?;
+    laps.lap(Stage::SmoothingAngles);
     // (the IK positions' memory becomes the corrected positions; qd and qdd are zeroed,
     // not filled: every entry is written below, the frames in parallel, so the new pages
     // are first touched in parallel)
@@ -247,31 +256,32 @@ fn joint_angles(
         qd: vec![0.0; frames * n],
         qdd: vec![0.0; frames * n],
     };
-    drive_rows(cx, &prep, 0, &mut k);
+    drive_rows(cx, &prep, &sm, 0, &mut k);
     let reports = projector.positions(&mut k.q)?;
     laps.lap(Stage::DrivenKinematics);
     Ok(Consistent {
         kin: k,
-        smoothing: prep.info,
+        smoothing: info,
         ik_reports: prep.ik_reports,
         position_reports: reports,
     })
 }
 
-/// What the `joint_angles` sequence computes on the whole trial before it drives the model:
-/// the inverse kinematics (positions and reports), the chain with its charts centred, the
-/// smoothed joint coordinates (frames × `nx`, with their smoothing report) and the smoothed
-/// end segments of the end blend.
+/// What the `joint_angles` sequence computes on the whole trial before it smooths the joint
+/// coordinates and drives the model: the inverse kinematics (positions and reports), the
+/// chain with its charts centred, the trial's joint coordinates (frames × `nx`) and the
+/// smoothed end segments of the end blend.
 pub(crate) struct AnglesPrep {
     /// The inverse-kinematics positions, frames × n.
     pub(crate) ik_q: Vec<f64>,
     /// Their reports, one per frame.
     pub(crate) ik_reports: Vec<FrameReport>,
-    chain: JointChain,
-    sm: Kinematics,
-    nx: usize,
-    /// How each joint coordinate was smoothed.
-    pub(crate) info: Vec<ChannelSmoothing>,
+    /// The chain, its charts centred on the trial.
+    pub(crate) chain: JointChain,
+    /// The joint coordinates, frames × `nx`.
+    pub(crate) coords: Vec<f64>,
+    /// Joint coordinates per frame.
+    pub(crate) nx: usize,
     ends: EndSegments,
 }
 
@@ -280,8 +290,7 @@ pub(crate) fn prepare_joint_angles(
     cx: &TrialContext,
     laps: &mut Laps,
 ) -> Result<AnglesPrep, PipelineError> {
-    let settings = cx.settings;
-    let (q, ik_reports) = inverse_kinematics(cx.model_used, settings, cx.measured)?;
+    let (q, ik_reports) = inverse_kinematics(cx.model_used, cx.settings, cx.measured)?;
     laps.lap(Stage::InverseKinematics);
     let Some(chain) = cx.chain else {
         return Err(PipelineError::Settings(
@@ -294,34 +303,30 @@ pub(crate) fn prepare_joint_angles(
         why: e.to_string(),
     })?;
     let nx = chain.n_joint_coords();
-    let (sm, info) = smooth_all(
-        &coords,
-        nx,
-        cx.dt,
-        cx.rate_hz,
-        &settings.smoother,
-        chain.coordinate_names(),
-    )?;
-    laps.lap(Stage::SmoothingAngles);
     // the natural-coordinate spline of the IK result on the end segments only
     let ends = end_segments(cx, &q)?;
     Ok(AnglesPrep {
         ik_q: q,
         ik_reports,
         chain,
-        sm,
+        coords,
         nx,
-        info,
         ends,
     })
 }
 
-/// Frames `start..start + k's frames` of the chain driven through the smoothed joint
-/// coordinates (positions, rates, accelerations written into `k`, frames × n) and blended
-/// with the end segments where they fall in the blend.
-pub(crate) fn drive_rows(cx: &TrialContext, prep: &AnglesPrep, start: usize, k: &mut Kinematics) {
+/// The chain driven through the smoothed joint coordinates `sm` (rows = the rows of `k`,
+/// the trial's frames from `start`), positions, rates and accelerations written into `k`
+/// (frames × n), blended with the end segments where they fall in the blend.
+pub(crate) fn drive_rows(
+    cx: &TrialContext,
+    prep: &AnglesPrep,
+    sm: &Kinematics,
+    start: usize,
+    k: &mut Kinematics,
+) {
     let n = cx.model.n_coords();
-    drive_chain(&prep.chain, &prep.sm, prep.nx, n, start, k);
+    drive_chain(&prep.chain, sm, prep.nx, n, k);
     if let Some((span, seg, ends)) = &prep.ends {
         blend_ends(cx, *span, *seg, ends, start, k);
     }
@@ -371,16 +376,9 @@ fn end_segments(cx: &TrialContext, q: &[f64]) -> Result<EndSegments, PipelineErr
 }
 
 /// The natural coordinates, rates and accelerations of the chain driven through the
-/// smoothed joint coordinates `sm` (trial frames × nj each) at the frames from `start`,
-/// written into `k` (its frames × n), the frames in parallel.
-fn drive_chain(
-    chain: &JointChain,
-    sm: &Kinematics,
-    nj: usize,
-    n: usize,
-    start: usize,
-    k: &mut Kinematics,
-) {
+/// smoothed joint coordinates `sm` (frames × nj each), written into `k` (frames × n), the
+/// frames in parallel.
+fn drive_chain(chain: &JointChain, sm: &Kinematics, nj: usize, n: usize, k: &mut Kinematics) {
     k.q.par_chunks_mut(n)
         .zip(k.qd.par_chunks_mut(n))
         .zip(k.qdd.par_chunks_mut(n))
@@ -388,7 +386,7 @@ fn drive_chain(
         .for_each_init(
             || chain.scratch(),
             |scratch, (f, ((q, qd), qdd))| {
-                let r = (start + f) * nj..(start + f + 1) * nj;
+                let r = f * nj..(f + 1) * nj;
                 let out = natcoord::NaturalOut {
                     q: &mut *q,
                     qd: &mut *qd,

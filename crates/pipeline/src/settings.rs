@@ -275,9 +275,14 @@ impl ProcessSettings {
     /// Whether a trial of `frames` frames is processed in blocks ([`crate::process_streamed`]):
     /// the `joint_angles` sequence with the spline smoother, longer than `block_frames`.
     pub fn streams(&self, frames: usize) -> bool {
-        self.sequence == Sequence::JointAngles
-            && matches!(self.smoother, Smoother::Spline(_))
-            && frames > self.block_frames
+        self.streaming_block().is_some_and(|b| frames > b)
+    }
+
+    /// The block size when this sequence and smoother can run in blocks (`joint_angles`
+    /// with the spline smoother), `None` otherwise.
+    pub fn streaming_block(&self) -> Option<usize> {
+        (self.sequence == Sequence::JointAngles && matches!(self.smoother, Smoother::Spline(_)))
+            .then_some(self.block_frames)
     }
 
     /// The minimum number of frames the smoother needs at `rate_hz`.

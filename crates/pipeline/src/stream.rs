@@ -1,6 +1,6 @@
-//! The method in blocks of frames ([`process_streamed`]): what a trial keeps whole is its
+//! The method in blocks of frames ([`crate::process_streamed`]): what a trial keeps whole is its
 //! markers, its measured coordinates (eq. 19), the inverse kinematics' reports and the
-//! smoothed joint coordinates; the filtered-only and corrected kinematics, their projections
+//! joint coordinates; their smoothing, the filtered-only and corrected kinematics, their projections
 //! (eqs. 20–22) and inverse dynamics (eq. 24) are computed one block of
 //! [`crate::ProcessSettings::block_frames`] frames at a time and handed to a [`BlockSink`] (which
 //! writes them), so memory grows with the trial only by those whole-trial arrays — not by its
@@ -15,12 +15,13 @@
 //! time-invariant smoother whose weights decay as exp(−α |t − t′|) with
 //! α = ω_c sin(π / 2m), ω_c = (λ / Δt)^{1/(2m)} — the slowest-decaying pole of its gain
 //! 1 / (1 + (ω/ω_c)^{2m}) (docs/FILTER.md). So λ of every measured coordinate is found by
-//! the likelihood search on the whole trial (as the whole-trial smoothing finds it), and each
+//! the likelihood search on the whole trial (as the whole-trial smoothing finds it; the joint
+//! coordinates' one shared λ likewise), and each
 //! block is then smoothed over itself and [`OVERLAP_DECAYS`] / α seconds of data on each side:
 //! the data left out weigh less than e^{−36} ≈ 2·10⁻¹⁶ of the data used, below round-off
-//! (`tests/streaming.rs` checks blocks against the whole trial). A coordinate whose overlap
-//! would be longer than a block (a λ so large that the spline is nearly a polynomial) is
-//! smoothed whole once instead.
+//! (`tests/streaming.rs` checks blocks against the whole trial). The search needs no memory
+//! per sample beyond the coordinate's copy (`filter::spline_log_lambdas`), a block's
+//! smoothing (block + 2 × overlap) × the filter's moments: neither grows with the trial.
 
 use crate::outcome::{ChannelSmoothing, Kinematics};
 use crate::progress::{Laps, Stage};
@@ -76,7 +77,7 @@ impl Block<'_> {
     }
 }
 
-/// Takes the blocks of [`process_streamed`], in order of their frames. An error stops the
+/// Takes the blocks of [`crate::process_streamed`], in order of their frames. An error stops the
 /// processing (reported as [`PipelineError::Sink`] with the block's frames).
 pub trait BlockSink {
     /// The next block.
@@ -116,17 +117,18 @@ pub(crate) fn stream_tail(
     let n = cx.model.n_coords();
     let frames = cx.time.len();
     let mut laps = Laps::new(cx.observer);
-    let base = BlockSpline::fit(
-        cx.measured,
-        n,
-        cx.dt,
-        &spline,
-        cx.names,
-        settings.block_frames,
-    )?;
+    let base = BlockSpline::fit(cx.measured, n, cx.dt, &spline, cx.names)?;
     laps.lap(Stage::SmoothingMeasured);
     let mut prep = prepare_joint_angles(cx, &mut laps)?;
     prep.ik_q = Vec::new(); // the IK positions were needed for the chain and the ends only
+    let Smoother::Spline(angle_spline) = &settings.smoother else {
+        return Err(PipelineError::Settings(
+            "blocks are smoothed with the spline smoother".into(),
+        ));
+    };
+    let names = prep.chain.coordinate_names().to_vec();
+    let angles = BlockSpline::fit(&prep.coords, prep.nx, cx.dt, angle_spline, &names)?;
+    laps.lap(Stage::SmoothingAngles);
     let projector = Projector::new(cx.model_used, &settings.projection)?;
     let id = InverseDynamics::new(cx.model_used, &settings.invdyn)?;
     let mut sums = StageSums(Vec::new());
@@ -145,7 +147,8 @@ pub(crate) fn stream_tail(
             qd: vec![0.0; rows],
             qdd: vec![0.0; rows],
         };
-        drive_rows(cx, &prep, start, &mut k);
+        let sm = angles.block(&prep.coords, start, end);
+        drive_rows(cx, &prep, &sm, start, &mut k);
         let position_reports = projector.positions(&mut k.q)?;
         sums.add(Stage::DrivenKinematics, &mut clock);
         empty_flagged(cx.flagged, start, end, n, &mut k);
@@ -179,7 +182,7 @@ pub(crate) fn stream_tail(
             None => timings.push((stage.name().to_string(), s)),
         }
     }
-    Ok((prep.info, timings))
+    Ok((angles.info, timings))
 }
 
 /// The flagged frames (sorted trial indices) among `start..end` emptied (NaN) in `k`, whose
@@ -199,6 +202,8 @@ fn empty_flagged(flagged: &[usize], start: usize, end: usize, n: usize, k: &mut 
 struct BlockSpline {
     /// Per coordinate: how it is smoothed in a block.
     channels: Vec<Channel>,
+    /// Per coordinate: its λ and noise level, as the whole-trial smoothing reports them.
+    info: Vec<ChannelSmoothing>,
     /// The spline's settings (order).
     settings: filter::SplineSettings,
     dt: f64,
@@ -206,13 +211,12 @@ struct BlockSpline {
 
 /// One coordinate of a [`BlockSpline`].
 enum Channel {
-    /// Smoothed whole once: a constant coordinate, or one whose overlap would be longer
-    /// than a block.
-    Whole {
-        /// The trial's frames of `sm` (the coordinate's finite span).
+    /// A constant coordinate over its finite span (no smoothing: the value, zero rates).
+    Constant {
+        /// The trial's frames of its finite span.
         span: (usize, usize),
-        /// Value, rate, acceleration over the span.
-        sm: [Vec<f64>; 3],
+        /// Its value.
+        value: f64,
     },
     /// Smoothed per block with log₁₀ λ fixed, over `overlap` frames beside the block (within
     /// the coordinate's finite span).
@@ -224,69 +228,83 @@ enum Channel {
 }
 
 impl BlockSpline {
-    /// λ of each coordinate of `measured` (frames × n) by the likelihood search over its
-    /// finite span, `LANES` coordinates at a time; a coordinate the spline cannot smooth is
-    /// the error the whole-trial smoothing gives.
+    /// λ and noise level of each coordinate of `table` (frames × n) by the likelihood search
+    /// over its finite span (`filter::spline_fits`: the search alone, without the
+    /// smoothing's memory per sample), `LANES` coordinates at a time (all at once when they
+    /// share one λ); a coordinate the spline cannot smooth is the error the whole-trial
+    /// smoothing gives.
     fn fit(
-        measured: &[f64],
+        table: &[f64],
         n: usize,
         dt: f64,
         spline: &filter::SplineSettings,
         names: &[String],
-        block_frames: usize,
     ) -> Result<BlockSpline, PipelineError> {
-        let frames = measured.len() / n.max(1);
+        let frames = table.len() / n.max(1);
         let m = spline.order;
         let decay = (std::f64::consts::PI / (2 * m) as f64).sin();
-        let mut channels = Vec::with_capacity(n);
-        for group in (0..n)
-            .collect::<Vec<_>>()
-            .chunks(filter::smooth_lanes::LANES)
-        {
+        let group_size = if spline.shared_lambda {
+            n.max(1)
+        } else {
+            filter::smooth_lanes::LANES
+        };
+        let (mut channels, mut info) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for group in (0..n).collect::<Vec<_>>().chunks(group_size) {
             let cols: Vec<((usize, usize), Vec<f64>)> = group
                 .par_iter()
                 .map(|&c| {
-                    let span = crate::smoothing::column_span(measured, n, c);
-                    let col = (span.0..span.1).map(|f| measured[f * n + c]).collect();
+                    let span = crate::smoothing::column_span(table, n, c);
+                    let col = (span.0..span.1).map(|f| table[f * n + c]).collect();
                     (span, col)
                 })
                 .collect();
             let refs: Vec<&[f64]> = cols.iter().map(|(_, c)| &c[..]).collect();
-            let fits = filter::smooth_splines(&refs, dt, spline);
-            for ((&c, (span, _)), sm) in group.iter().zip(&cols).zip(fits) {
-                let sm = sm.ok_or_else(|| crate::smoothing::too_short(&names[c], frames, *span))?;
-                let omega = filter::SplineSettings::half_power_hz(m, sm.log_lambda, dt)
+            let fits = filter::spline_fits(&refs, dt, spline);
+            for ((&c, (span, col)), fit) in group.iter().zip(&cols).zip(fits) {
+                let fit =
+                    fit.ok_or_else(|| crate::smoothing::too_short(&names[c], frames, *span))?;
+                info.push(ChannelSmoothing {
+                    coordinate: names[c].clone(),
+                    value: fit.log_lambda,
+                    noise_sd: Some(fit.noise_sd),
+                });
+                let omega = filter::SplineSettings::half_power_hz(m, fit.log_lambda, dt)
                     .map(|f| f * std::f64::consts::TAU);
-                let overlap = omega.map(|w| (OVERLAP_DECAYS / (w * decay) / dt).ceil());
-                channels.push(match overlap {
-                    Some(l) if l.is_finite() && l <= block_frames as f64 => Channel::Blocks {
-                        log_lambda: sm.log_lambda,
-                        overlap: l as usize,
+                channels.push(match omega {
+                    Some(w) => Channel::Blocks {
+                        log_lambda: fit.log_lambda,
+                        overlap: (OVERLAP_DECAYS / (w * decay) / dt).ceil() as usize,
                         span: *span,
                     },
-                    _ => Channel::Whole {
+                    // +∞: a constant coordinate
+                    None => Channel::Constant {
                         span: *span,
-                        sm: [sm.value, sm.rate, sm.accel],
+                        value: col
+                            .iter()
+                            .copied()
+                            .find(|v| v.is_finite())
+                            .unwrap_or(f64::NAN),
                     },
                 });
             }
         }
         Ok(BlockSpline {
             channels,
+            info,
             settings: spline.clone(),
             dt,
         })
     }
 
     /// Frames `start..end` of every coordinate smoothed: (q, q̇, q̈), (end − start) × n each.
-    fn block(&self, measured: &[f64], start: usize, end: usize) -> Kinematics {
+    fn block(&self, table: &[f64], start: usize, end: usize) -> Kinematics {
         let n = self.channels.len();
         let rows = end - start;
         let cols: Vec<[Vec<f64>; 3]> = self
             .channels
             .par_iter()
             .enumerate()
-            .map(|(c, ch)| self.channel_block(ch, measured, n, c, start, end))
+            .map(|(c, ch)| self.channel_block(ch, table, n, c, start, end))
             .collect();
         let part = |i: usize| -> Vec<&[f64]> { cols.iter().map(|c| &c[i][..]).collect() };
         Kinematics {
@@ -309,8 +327,14 @@ impl BlockSpline {
     ) -> [Vec<f64>; 3] {
         let mut out = [0, 1, 2].map(|_| vec![f64::NAN; end - start]);
         match ch {
-            Channel::Whole { span, sm } => {
-                copy_rows(&[&sm[0], &sm[1], &sm[2]], span.0, start, &mut out)
+            Channel::Constant { span, value } => {
+                let a = start.max(span.0);
+                let b = end.min(span.1);
+                for f in a..b.max(a) {
+                    out[0][f - start] = *value;
+                    out[1][f - start] = 0.0;
+                    out[2][f - start] = 0.0;
+                }
             }
             Channel::Blocks {
                 log_lambda,

@@ -96,10 +96,10 @@ fn blocks_give_the_whole_trials_results() {
     assert_eq!(whole.flagged_frames.len(), LEAD + GAP.len());
     let pairs = |o: &Outcome| {
         [
-            (o.corrected.q.clone(), 1e-10),
+            (o.corrected.q.clone(), 1e-9),
             (o.corrected.qd.clone(), 1e-8),
             (o.corrected.qdd.clone(), 1e-6),
-            (o.baseline.q.clone(), 1e-10),
+            (o.baseline.q.clone(), 1e-9),
             (o.baseline.qd.clone(), 1e-8),
             (o.baseline.qdd.clone(), 1e-6),
         ]
@@ -130,8 +130,18 @@ fn blocks_give_the_whole_trials_results() {
     };
     assert!(rates(&whole) == rates(&blocked));
     assert!(blocked.all_converged() == whole.all_converged());
-    // the same smoothing report (the joint coordinates are smoothed whole either way)
+    // the same smoothing report: the blocks' λ and noise levels are the whole trial's
     assert_eq!(whole.smoothing.len(), blocked.smoothing.len());
+    for (w, b) in whole.smoothing.iter().zip(&blocked.smoothing) {
+        assert_eq!(w.coordinate, b.coordinate);
+        assert_eq!(w.value.to_bits(), b.value.to_bits(), "{}: λ", w.coordinate);
+        assert_eq!(
+            w.noise_sd.map(f64::to_bits),
+            b.noise_sd.map(f64::to_bits),
+            "{}",
+            w.coordinate
+        );
+    }
     // a solved frame beside the gap and after it in both
     for k in [GAP.start - 1, GAP.end, 3999] {
         assert_eq!(

@@ -425,16 +425,20 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
     let t_process = Instant::now();
     let frames = read.loaded.input.time.len();
     // the whole trial's results are kept when the run needs them at the end (cli::block_out)
-    let keep_whole = !read.settings.streams(frames)
-        || args.truth.is_some()
-        || !gait::anatomy::anatomical_joints(&read.model).is_empty();
+    let keep = if !read.settings.streams(frames) || needs_whole(args, &read.model) {
+        cli::block_out::Keep::Whole
+    } else {
+        cli::block_out::Keep::Record {
+            first_block: !args.no_plots,
+        }
+    };
     let mut tables = cli::block_out::BlockOutputs::create(
         &read.model,
         &read.loaded.markers.trial,
         frames,
         &rargs.out,
         &inputs,
-        keep_whole,
+        keep,
     )?;
     let streamed = pipeline::process_streamed(
         &read.model,
@@ -459,8 +463,13 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
     if !fin.whole {
         read.notes.push(format!(
             "the trial's {frames} frames were processed in {blocks} blocks of at most {} \
-             (block_frames): the tables hold every frame, the plots show the first block",
-            read.settings.block_frames
+             (block_frames): the tables hold every frame{}",
+            read.settings.block_frames,
+            if args.no_plots {
+                ""
+            } else {
+                ", the plots show the first block"
+            }
         ));
     }
     let outcome = fin.outcome;
@@ -512,7 +521,16 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
     // Pretty-printed, except the per-frame columns (last key), which stay on one line each
     // block so that long trials keep a small, readable file.
     let (head, end) = cli::report::pretty_around(&report, "frames")?;
-    cli::io::write_text_parts(&report_path, &[&head, &written.frames_json, end], &inputs)?;
+    // the per-frame columns serialized straight into the file, after the rest
+    let mut file =
+        formats::AtomicFile::create_guarded(&report_path, &inputs).map_err(cli::io::flat)?;
+    let w = file.writer();
+    w.write_all(head.as_bytes())
+        .map_err(anyhow::Error::from)
+        .and_then(|_| cli::report::write_frames_columns(&outcome, w).map_err(anyhow::Error::from))
+        .and_then(|_| w.write_all(end.as_bytes()).map_err(anyhow::Error::from))
+        .with_context(|| format!("cannot write {}", report_path.display()))?;
+    file.commit(false).map_err(cli::io::flat)?;
     io_timings.push(("report".into(), t_report.elapsed().as_secs_f64()));
     progress.done();
 
@@ -537,6 +555,12 @@ fn execute_inner(args: &Args, place: &Place, progress: &Progress) -> anyhow::Res
         header: read.header,
         timings: io_timings,
     })
+}
+
+/// Whether a run needs the whole trial's results at the end (`cli::block_out`): `--truth`
+/// (the comparison) or a model with anatomical frames (angles, moments, gait cycles).
+fn needs_whole(args: &Args, model: &Model) -> bool {
+    args.truth.is_some() || !gait::anatomy::anatomical_joints(model).is_empty()
 }
 
 /// Every string of `v` with the staging folder's name replaced by the set's (the report
@@ -578,7 +602,11 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
     })?;
     let load_opts = cli::options::load_options(&args.load_args(), &model, &args.markers)?;
     // frames and memory checked from the marker file's header before it is read (TRC) ...
-    pipeline::check_marker_file(&model, &args.markers).map_err(cli::io::flat)?;
+    // (in blocks when the run would keep only the per-frame record: see `execute_inner`)
+    let block = settings
+        .streaming_block()
+        .filter(|_| !needs_whole(args, &model));
+    pipeline::check_marker_file(&model, &args.markers, block).map_err(cli::io::flat)?;
     let mut loaded = timed(io_timings, "read_trial", || {
         pipeline::load_trial_with(&model, &args.markers, &load_opts).map_err(cli::io::flat)
     })?;
@@ -588,7 +616,8 @@ fn read_inputs(args: &Args, io_timings: &mut Vec<(String, f64)>) -> anyhow::Resu
     // ... else (C3D) once it is read, before it is processed
     if pipeline::declared_frames(&args.markers).is_none() {
         let file = args.markers.display().to_string();
-        pipeline::check_frames(&model, loaded.input.time.len(), &file).map_err(cli::io::flat)?;
+        pipeline::check_frames(&model, loaded.input.time.len(), &file, block)
+            .map_err(cli::io::flat)?;
     }
     let truth = match &args.truth {
         Some(dir) => Some(timed(io_timings, "read_truth", || {
@@ -649,12 +678,10 @@ struct Outputs<'a> {
     dir: &'a Path,
 }
 
-/// What the writing phase gave: the comparison with the truth, the files written and the
-/// per-frame columns of report.json (serialized beside the tables).
+/// What the writing phase gave: the comparison with the truth and the files written.
 struct Written {
     comparison: Option<Comparison>,
     files: Vec<PathBuf>,
-    frames_json: String,
 }
 
 impl Outputs<'_> {
@@ -671,9 +698,7 @@ impl Outputs<'_> {
             .map(|tr| compare(&self.read.model, outcome, tr, self.args.trim_s));
         // One thread per output: the formatting inside runs on the rayon pool, while a
         // thread that waits for its file to be written blocks no worker.
-        let (frames, anat, plots, frames_json) = std::thread::scope(|sc| {
-            // the per-frame columns of report.json, serialized beside the tables
-            let frames_json = sc.spawn(|| on_pool(|| cli::report::frames_columns(outcome)));
+        let (frames, anat, plots) = std::thread::scope(|sc| {
             let frames = sc.spawn(|| self.write_frames());
             let plots = sc.spawn(|| self.write_plots());
             let anat = sc.spawn(|| {
@@ -700,12 +725,8 @@ impl Outputs<'_> {
                 plots
                     .join()
                     .unwrap_or_else(|_| Err(anyhow::anyhow!("the plot writer panicked"))),
-                frames_json
-                    .join()
-                    .map_err(|_| anyhow::anyhow!("the report writer panicked")),
             )
         });
-        let frames_json = frames_json??;
         let mut files = Vec::new();
         files.extend(frames?);
         files.extend(anat?);
@@ -718,11 +739,7 @@ impl Outputs<'_> {
             io_timings.push(("plots".into(), plot_s));
         }
         files.extend(plot_files);
-        Ok(Written {
-            comparison,
-            files,
-            frames_json,
-        })
+        Ok(Written { comparison, files })
     }
 
     /// `frames.csv`: the per-frame report.

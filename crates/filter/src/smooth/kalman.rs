@@ -336,6 +336,13 @@ fn kalman<const D: usize>(
     pass.finish()
 }
 
+/// σ̂² of the normalised signal `y` from the filter pass with λ = 10^`used_ll` — what the
+/// final smoothing ([`finish`]) estimates, without storing its moments (`None` when the
+/// pass fails).
+pub(crate) fn sigma2_of<const D: usize>(y: &[f64], h: f64, used_ll: f64) -> Option<f64> {
+    kalman::<D>(y, h, 10f64.powf(used_ll), f64::INFINITY, None).map(|v| v.1)
+}
+
 /// −2 log L of a pass with λ, +∞ for a pruned or failed one: the objective of the search.
 pub(crate) fn neg2_log_likelihood<const D: usize>(
     y: &[f64],

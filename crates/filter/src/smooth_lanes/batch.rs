@@ -8,15 +8,16 @@
 
 use super::plans::{apply_plans, SmootherPlan};
 use super::search::{brent_lanes, grid_lanes, grid_tables, groups_by, lanes_of, Pending};
+use super::sink::ChannelFit;
 use super::sink::{Signals, Sink};
 use super::tables::GainTable;
 use super::LANES;
-use crate::smooth::kalman::finish;
-use crate::smooth::result::{normalise, smoothed_from, trivial, Trivial, Unscale};
+use crate::smooth::kalman::{finish, sigma2_of};
+use crate::smooth::result::{noise_sd, normalise, smoothed_from, trivial, Trivial, Unscale};
 use crate::smooth::SplineSettings;
 use rayon::prelude::*;
 use std::collections::HashMap;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 /// Smooths every signal of `signals` with the spline of order D, each result into `sink`.
 pub(super) fn smooth_splines_d<const D: usize>(
@@ -32,6 +33,52 @@ pub(super) fn smooth_splines_d<const D: usize>(
         None => batch.search(),
     };
     batch.finals(chosen, sink);
+}
+
+/// The fit (log₁₀ λ after the smoothing factor, noise level) the final passes of
+/// [`smooth_splines_d`] would give every signal, without running them: `None` where it gives
+/// `None`, log₁₀ λ = +∞ and no noise for a constant signal. The noise comes from one filter
+/// pass with that λ that stores nothing per sample.
+pub(super) fn fits_d<const D: usize>(
+    signals: &(impl Signals + ?Sized),
+    dt: f64,
+    settings: &SplineSettings,
+) -> Vec<Option<ChannelFit>> {
+    let out = Chosen((0..signals.count()).map(|_| OnceLock::new()).collect());
+    let batch = Batch::<D>::new(signals, dt, settings, &out);
+    let chosen: Vec<(usize, f64)> = match settings.log_lambda {
+        Some(v) => (0..batch.pending.len()).map(|k| (k, v)).collect(),
+        None => batch.search(),
+    };
+    chosen.par_iter().for_each(|&(k, ll)| {
+        let (i, y, _, scale) = &batch.pending[k];
+        let used = batch.used_ll(ll);
+        let fit = sigma2_of::<D>(y, dt, used).map(|s2| ChannelFit {
+            log_lambda: used,
+            noise_sd: noise_sd(*scale, s2),
+        });
+        let _ = out.0[*i].set(fit);
+    });
+    out.0
+        .into_iter()
+        .map(|c| c.into_inner().flatten())
+        .collect()
+}
+
+/// [`Sink`] of [`fits_d`]: the fits of the signals settled without a search.
+struct Chosen(Vec<OnceLock<Option<ChannelFit>>>);
+
+impl Sink for Chosen {
+    fn put(&self, i: usize, r: Option<crate::smooth::Smoothed>) {
+        let _ = self.0[i].set(r.map(|s| ChannelFit {
+            log_lambda: s.log_lambda,
+            noise_sd: s.noise_sd,
+        }));
+    }
+
+    fn put_lane<const D: usize>(&self, _: usize, _: &[[[f64; LANES]; D]], _: usize, _: &Unscale) {
+        // only final passes put lanes, and fits_d runs none
+    }
 }
 
 /// The signals of a batch that need the search, and what every stage needs of them.

@@ -75,7 +75,7 @@ mod sink;
 mod tables;
 mod vector;
 
-use batch::smooth_splines_d;
+use batch::{fits_d, smooth_splines_d};
 pub use sink::{ChannelFit, SmoothedTable};
 use sink::{Results, Signals, Sink, TableColumns, Tables};
 
@@ -103,6 +103,29 @@ pub fn smooth_splines(
         .into_iter()
         .map(|r| r.into_inner().flatten())
         .collect()
+}
+
+/// The fit — log₁₀ λ (λ in s^(1−2m), after [`SplineSettings::smoothing_factor`]) and the
+/// noise level — that [`smooth_splines`] gives every signal (its `log_lambda` and
+/// `noise_sd`, bit for bit), by the same search, without the final smoothing passes and
+/// their memory per sample: `None` where it gives `None`, log₁₀ λ = +∞ for a constant
+/// signal. A signal smoothed later with `log_lambda: Some(that)` and `smoothing_factor: 1`
+/// gets the result [`smooth_splines`] gives it.
+pub fn spline_fits(
+    signals: &[&[f64]],
+    dt: f64,
+    settings: &SplineSettings,
+) -> Vec<Option<ChannelFit>> {
+    let shared = with_shared_lambda(signals, dt, settings);
+    let settings = shared.as_ref().unwrap_or(settings);
+    match settings.order {
+        3 => fits_d::<3>(signals, dt, settings),
+        4 => fits_d::<4>(signals, dt, settings),
+        5 => fits_d::<5>(signals, dt, settings),
+        6 => fits_d::<6>(signals, dt, settings),
+        7 => fits_d::<7>(signals, dt, settings),
+        _ => vec![None; signals.len()],
+    }
 }
 
 /// [`smooth_splines`] of the columns of frame-major tables (`width` columns each; table b

@@ -264,3 +264,57 @@ fn table_columns_are_smoothed_into_their_tables_as_one_at_a_time_bit_for_bit() {
     }
     assert!(smooth_table_columns(&[&[]], 0, 0.01, &st)[0].1.is_empty());
 }
+
+/// `spline_fits` gives the λ and noise level `smooth_splines` reports, bit for bit (orders 3 and 5, a
+/// smoothing factor, signals with gaps, a constant one and one too short), and a signal
+/// smoothed with that λ fixed and no factor is the signal `smooth_splines` gives.
+#[test]
+fn the_lambdas_alone_are_the_ones_the_smoothing_uses() {
+    let mut gappy = signal(700, 9, 1.3, 0.01);
+    for v in &mut gappy[200..230] {
+        *v = f64::NAN;
+    }
+    let sigs: Vec<Vec<f64>> = vec![
+        signal(900, 1, 0.7, 0.004),
+        signal(900, 2, 2.1, 0.02),
+        gappy,
+        vec![0.25; 300],
+        vec![1.0, 2.0, f64::NAN, 3.0],
+        signal(333, 5, 1.0, 0.0),
+    ];
+    let refs: Vec<&[f64]> = sigs.iter().map(|s| &s[..]).collect();
+    for (order, factor, shared) in [
+        (3, 1.0, false),
+        (5, 1.0, false),
+        (5, 4.0, false),
+        (5, 1.0, true),
+    ] {
+        let s = SplineSettings {
+            order,
+            smoothing_factor: factor,
+            shared_lambda: shared,
+            ..SplineSettings::default()
+        };
+        let full = smooth_splines(&refs, 0.01, &s);
+        let lls = spline_fits(&refs, 0.01, &s);
+        for (k, (f, ll)) in full.iter().zip(&lls).enumerate() {
+            assert_eq!(
+                f.as_ref()
+                    .map(|f| (f.log_lambda.to_bits(), f.noise_sd.to_bits())),
+                ll.map(|c| (c.log_lambda.to_bits(), c.noise_sd.to_bits())),
+                "order {order}, factor {factor}, shared {shared}, signal {k}"
+            );
+            if let (Some(f), Some(fit)) = (f, ll) {
+                if fit.log_lambda.is_finite() {
+                    let fixed = SplineSettings {
+                        log_lambda: Some(fit.log_lambda),
+                        smoothing_factor: 1.0,
+                        ..s.clone()
+                    };
+                    let again = smooth_spline(refs[k], 0.01, &fixed);
+                    assert_same(&again, &Some(f.clone()), &format!("signal {k} again"));
+                }
+            }
+        }
+    }
+}

@@ -27,9 +27,12 @@ pub struct SparseWorkspace {
     jvals: Vec<f64>,
     /// Y = (W⁻¹C_qᵀ)ᵀ, one 12-vector per (row, body) pair.
     y: Vec<f64>,
-    /// G in the banded order and, after factorisation, its Cholesky factor in the lower
-    /// triangle's envelope (m × m).
+    /// G in the banded order and, after factorisation, its Cholesky factor: the lower
+    /// triangle's envelope row by row (skyline storage), row i holding columns
+    /// `first[i]..=i` from `row_start[i]` — the envelope's entries only, never m × m.
     g: Vec<f64>,
+    /// Where each row of the envelope starts in `g` (m + 1 entries).
+    row_start: Vec<usize>,
     /// Diagonal of G before factorisation (m).
     gdiag: Vec<f64>,
     /// 1 / L_ii of the factor (m).
@@ -43,12 +46,18 @@ impl SparseWorkspace {
     pub(crate) fn with_symbolic(model: &Model, sym: SparseSymbolic) -> SparseWorkspace {
         let (n, m) = (model.n_coords(), model.n_constraints());
         let np = sym.n_pairs();
+        let mut row_start = Vec::with_capacity(m + 1);
+        row_start.push(0);
+        for i in 0..m {
+            row_start.push(row_start[i] + i + 1 - sym.first[i]);
+        }
         SparseWorkspace {
             frame: FrameBuffers::new(n, m),
             sym: Arc::new(sym),
             jvals: vec![0.0; NB * np],
             y: vec![0.0; NB * np],
-            g: vec![0.0; m * m],
+            g: vec![0.0; row_start[m]],
+            row_start,
             gdiag: vec![0.0; m],
             dinv: vec![0.0; m],
             z: vec![0.0; m],
@@ -175,8 +184,9 @@ impl SparseWorkspace {
         let (sym, m) = (&*self.sym, self.frame.m);
         let (cv, yv) = (&self.jvals, &self.y);
         for i in 0..m {
-            let grow = &mut self.g[i * m..(i + 1) * m];
-            grow[sym.first[i]..=i].fill(0.0);
+            let fi = sym.first[i];
+            let grow = &mut self.g[self.row_start[i]..self.row_start[i + 1]];
+            grow.fill(0.0);
             for e in sym.g_ptr[i]..sym.g_ptr[i + 1] {
                 let mut acc = 0.0;
                 for &(pa, pb) in &sym.g_pp[sym.g_pp_ptr[e]..sym.g_pp_ptr[e + 1]] {
@@ -191,9 +201,9 @@ impl SparseWorkspace {
                         acc += ca[o] * yb[o] + ca[o + 1] * yb[o + 1] + ca[o + 2] * yb[o + 2];
                     }
                 }
-                grow[sym.g_col[e]] = acc;
+                grow[sym.g_col[e] - fi] = acc;
             }
-            self.gdiag[i] = grow[i];
+            self.gdiag[i] = grow[i - fi];
         }
     }
 
@@ -201,23 +211,24 @@ impl SparseWorkspace {
     /// when a pivot d_i ≤ `rank_tolerance` · G_ii or is not finite.
     fn cholesky(&mut self, rank_tolerance: f64) -> bool {
         let (sym, m) = (&*self.sym, self.frame.m);
-        let dinv = &mut self.dinv;
+        let (dinv, rs) = (&mut self.dinv, &self.row_start);
         for i in 0..m {
             let fi = sym.first[i];
-            let (done, rest) = self.g.split_at_mut(i * m);
-            let gi = &mut rest[..m];
+            // rows before i (done), row i: columns fi..=i
+            let (done, rest) = self.g.split_at_mut(rs[i]);
+            let gi = &mut rest[..rs[i + 1] - rs[i]];
             for j in fi..i {
-                let k0 = fi.max(sym.first[j]);
-                let gj = &done[j * m..j * m + m];
-                let s = gi[j] - dot(&gi[k0..j], &gj[k0..j]);
-                gi[j] = s * dinv[j];
+                let (fj, k0) = (sym.first[j], fi.max(sym.first[j]));
+                let gj = &done[rs[j]..rs[j + 1]];
+                let s = gi[j - fi] - dot(&gi[k0 - fi..j - fi], &gj[k0 - fj..j - fj]);
+                gi[j - fi] = s * dinv[j];
             }
-            let d = gi[i] - dot(&gi[fi..i], &gi[fi..i]);
+            let d = gi[i - fi] - dot(&gi[..i - fi], &gi[..i - fi]);
             if !(d > rank_tolerance * self.gdiag[i]) || !d.is_finite() {
                 return false;
             }
             let l = d.sqrt();
-            gi[i] = l;
+            gi[i - fi] = l;
             dinv[i] = 1.0 / l;
         }
         true
@@ -226,11 +237,13 @@ impl SparseWorkspace {
     /// z ← G⁻¹ z by the two triangular solves with the factor, in the banded order.
     fn solve(&mut self) {
         let (sym, m) = (&*self.sym, self.frame.m);
-        let (g, dinv, z) = (&self.g, &self.dinv, &mut self.z);
+        let (g, dinv, z, rs) = (&self.g, &self.dinv, &mut self.z, &self.row_start);
+        // row i's entries left of the diagonal: columns first[i]..i
+        let off = |i: usize| &g[rs[i]..rs[i + 1] - 1];
         // L z' = z
         for i in 0..m {
             let fi = sym.first[i];
-            let s = z[i] - dot(&g[i * m + fi..i * m + i], &z[fi..i]);
+            let s = z[i] - dot(off(i), &z[fi..i]);
             z[i] = s * dinv[i];
         }
         // Lᵀ λ = z'
@@ -238,7 +251,7 @@ impl SparseWorkspace {
             let fi = sym.first[i];
             let zi = z[i] * dinv[i];
             z[i] = zi;
-            for (zk, lk) in z[fi..i].iter_mut().zip(&g[i * m + fi..i * m + i]) {
+            for (zk, lk) in z[fi..i].iter_mut().zip(off(i)) {
                 *zk -= lk * zi;
             }
         }
