@@ -44,9 +44,12 @@ impl FrameWorkspace {
             n,
             m,
             nd,
-            jac: vec![0.0; m * n],
-            drv: vec![0.0; nd * n],
-            a: vec![0.0; k.max(n) * n],
+            // the one-frame solver's dense buffers are allocated at its first frame
+            // (`dense_buffers`): a tree solved in lanes never touches them, and a large
+            // model then reserves no m × n arrays it does not use
+            jac: Vec::new(),
+            drv: Vec::new(),
+            a: Vec::new(),
             piv: vec![0; n],
             rhs: vec![0.0; n],
             tmp: vec![0.0; n.max(k)],
@@ -54,6 +57,17 @@ impl FrameWorkspace {
             c: vec![0.0; m],
             jvals: vec![0.0; 3 * model.pattern().n_entries()],
             mu: vec![0.0; nd],
+        }
+    }
+
+    /// The one-frame solver's dense buffers (C_q, G and the system, row-major), allocated
+    /// at the first frame that needs them.
+    fn dense_buffers(&mut self) {
+        let (n, m, nd) = (self.n, self.m, self.nd);
+        if self.a.is_empty() && n > 0 {
+            self.jac = vec![0.0; m * n];
+            self.drv = vec![0.0; nd * n];
+            self.a = vec![0.0; (m + nd).max(n) * n];
         }
     }
 
@@ -135,6 +149,7 @@ pub(crate) fn frame_into(
     let model = id.model();
     let FrameInput { q, qd, qdd, loads } = *input;
     let n = ws.n;
+    ws.dense_buffers();
     debug_assert_eq!(out.joints.len(), model.joints().len());
     debug_assert_eq!(out.lambda.len(), ws.m);
     if q.iter().chain(qd).chain(qdd).any(|x| !x.is_finite()) {

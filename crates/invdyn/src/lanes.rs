@@ -77,6 +77,14 @@ impl LanePlan {
     }
 }
 
+/// Where driver row `d`'s block of its joint's child (`side` 0) or parent (`side` 1) lies in
+/// the lanes' compact driver storage (two blocks of NB a driver row: G is nonzero only on the
+/// joint's two bodies).
+#[inline(always)]
+fn drv_slot(d: usize, side: usize) -> usize {
+    (2 * d + side) * NB
+}
+
 /// Per-thread buffers of one batch.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneWorkspace {
@@ -104,7 +112,7 @@ impl LaneWorkspace {
             qdd: vec![ZERO; n],
             c: vec![ZERO; m],
             jv: vec![ZERO; nv],
-            drv: vec![ZERO; nd * n],
+            drv: vec![ZERO; 2 * nd * NB],
             rhs: vec![ZERO; n],
             x: vec![ZERO; m + nd],
             res: vec![ZERO; n],
@@ -163,11 +171,11 @@ fn couple_lanes(qb: &[V], t: &[V; 3], ok: &mut [bool; LANES]) -> ([V; 3], [V; 3]
     (fu, fv)
 }
 
-/// The driver rows G of every lane (`natcoord::Model::driver_rows`), into `drv` (nd × n lane
-/// vectors; only the drivers' body blocks are written, the rest stays zero).
+/// The driver rows G of every lane (`natcoord::Model::driver_rows`), into `drv` in the lanes'
+/// compact layout ([`drv_slot`]: a driver row's two body blocks, its joint's child then
+/// parent, never an n-wide row; a joint to the ground leaves its parent block zero).
 #[inline(always)]
 fn driver_rows_lanes(model: &Model, q: &[V], drv: &mut [V], ok: &mut [bool; LANES]) {
-    let n = model.n_coords();
     let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     for joint in model.joints() {
         let mut dirs = [[ZERO; 3]; 3];
@@ -206,7 +214,7 @@ fn driver_rows_lanes(model: &Model, q: &[V], drv: &mut [V], ok: &mut [bool; LANE
         };
         // a free joint's first three rows are its unit forces, its couples rows 3–5
         let first_couple = if joint.kind == JointKind::Free {
-            if !free_force_rows(joint, n, drv) {
+            if !free_force_rows(joint, drv) {
                 *ok = [false; LANES];
             }
             3
@@ -214,17 +222,17 @@ fn driver_rows_lanes(model: &Model, q: &[V], drv: &mut [V], ok: &mut [bool; LANE
             0
         };
         for (k, w) in dirs[..n_dirs].iter().enumerate() {
-            let row = (joint.driver_offset + first_couple + k) * n;
+            let d = joint.driver_offset + first_couple + k;
             let c = joint.child;
             let (fu, fv) = couple_lanes(&q[NB * c..NB * c + NB], w, ok);
-            let dst = &mut drv[row + NB * c..row + NB * c + NB];
+            let dst = &mut drv[drv_slot(d, 0)..drv_slot(d, 0) + NB];
             dst[..6].fill(ZERO);
             dst[6..9].copy_from_slice(&fu);
             dst[9..12].copy_from_slice(&fv);
             if let Some(p) = joint.parent {
                 let mw: [V; 3] = std::array::from_fn(|d| std::array::from_fn(|l| -w[d][l]));
                 let (fu, fv) = couple_lanes(&q[NB * p..NB * p + NB], &mw, ok);
-                let dst = &mut drv[row + NB * p..row + NB * p + NB];
+                let dst = &mut drv[drv_slot(d, 1)..drv_slot(d, 1) + NB];
                 dst[..6].fill(ZERO);
                 dst[6..9].copy_from_slice(&fu);
                 dst[9..12].copy_from_slice(&fv);
@@ -239,7 +247,7 @@ fn driver_rows_lanes(model: &Model, q: &[V], drv: &mut [V], ok: &mut [bool; LANE
 /// go to the one-frame solver) if a term of the joint point lies outside the child's block,
 /// which the lanes' driver blocks do not hold (the model builder never makes one).
 #[inline(always)]
-fn free_force_rows(joint: &natcoord::Joint, n: usize, drv: &mut [V]) -> bool {
+fn free_force_rows(joint: &natcoord::Joint, drv: &mut [V]) -> bool {
     let o = NB * joint.child;
     let terms = joint.point_child.terms();
     if terms.iter().any(|t| t.start < o || t.start + 3 > o + NB) {
@@ -247,8 +255,8 @@ fn free_force_rows(joint: &natcoord::Joint, n: usize, drv: &mut [V]) -> bool {
     }
     let axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     for (d, e) in axes.iter().enumerate() {
-        let row = (joint.driver_offset + d) * n;
-        let dst = &mut drv[row + o..row + o + NB];
+        let s = drv_slot(joint.driver_offset + d, 0);
+        let dst = &mut drv[s..s + NB];
         dst.fill(ZERO);
         for t in terms {
             for (i, ei) in e.iter().enumerate() {
@@ -273,7 +281,7 @@ fn tree_solve_lanes(
     x: &mut [V],
     ok: &mut [bool; LANES],
 ) {
-    let scale = scale_lanes(plan, sys, ok);
+    let scale = scale_lanes(sys, ok);
     for &b in &plan.order {
         let mut a = [[ZERO; NB]; NB];
         let mut r = [ZERO; NB];
@@ -291,8 +299,8 @@ fn tree_solve_lanes(
 /// The largest entry of each lane's Aᵀ (C_q's nonzero blocks and the drivers' body blocks);
 /// clears `ok[l]` where it is zero or not finite.
 #[inline(always)]
-fn scale_lanes(plan: &TreePlan, sys: &System<'_, V>, ok: &mut [bool; LANES]) -> V {
-    let (n, jv, drv) = (sys.n, sys.jv, sys.drv);
+fn scale_lanes(sys: &System<'_, V>, ok: &mut [bool; LANES]) -> V {
+    let (jv, drv) = (sys.jv, sys.drv);
     let mut scale = ZERO;
     let mut widen = |v: &V| {
         for l in 0..LANES {
@@ -300,9 +308,8 @@ fn scale_lanes(plan: &TreePlan, sys: &System<'_, V>, ok: &mut [bool; LANES]) -> 
         }
     };
     jv.iter().for_each(&mut widen);
-    for &(d, o) in &plan.drv_blocks {
-        drv[d * n + o..d * n + o + NB].iter().for_each(&mut widen);
-    }
+    // every driver block (the compact layout holds nothing else; unused blocks are zero)
+    drv.iter().for_each(&mut widen);
     for l in 0..LANES {
         if !scale[l].is_finite() || scale[l] == 0.0 {
             ok[l] = false;
@@ -321,7 +328,9 @@ fn body_system_lanes(
     x: &[V],
     (a, r): (&mut [[V; NB]; NB], &mut [V; NB]),
 ) {
-    let System { n, m, jv, drv, rhs } = *sys;
+    let System {
+        m, jv, drv, rhs, ..
+    } = *sys;
     let o = NB * b;
     let g = &plan.gather[b];
     r.copy_from_slice(&rhs[o..o + NB]);
@@ -335,7 +344,9 @@ fn body_system_lanes(
     }
     for &d in &g.known_drivers {
         let xk = x[m + d];
-        for (ri, gv) in r.iter_mut().zip(&drv[d * n + o..d * n + o + NB]) {
+        // a child joint's driver: body b is its parent
+        let s = drv_slot(d, 1);
+        for (ri, gv) in r.iter_mut().zip(&drv[s..s + NB]) {
             for l in 0..LANES {
                 ri[l] -= gv[l] * xk[l];
             }
@@ -347,7 +358,9 @@ fn body_system_lanes(
         }
     }
     for &(j, d) in &g.own_drivers {
-        for (row, gv) in a.iter_mut().zip(&drv[d * n + o..d * n + o + NB]) {
+        // b's own joint's driver: b is its child
+        let s = drv_slot(d, 0);
+        for (row, gv) in a.iter_mut().zip(&drv[s..s + NB]) {
             row[j] = *gv;
         }
     }
@@ -687,7 +700,9 @@ where
 #[inline(always)]
 fn eom_residual_lanes(model: &Model, tree: &TreePlan, sys: &System<'_, V>, x: &[V], res: &mut [V]) {
     let pat = model.pattern();
-    let System { n, m, jv, drv, rhs } = *sys;
+    let System {
+        m, jv, drv, rhs, ..
+    } = *sys;
     res.copy_from_slice(rhs);
     for r in 0..m {
         let lam = x[r];
@@ -700,12 +715,13 @@ fn eom_residual_lanes(model: &Model, tree: &TreePlan, sys: &System<'_, V>, x: &[
             }
         }
     }
+    // (`driver_blocks` lists each driver's child block, then its parent's)
+    let mut prev = None;
     for &(d, o) in &tree.drv_blocks {
         let mu = x[m + d];
-        for (ri, g) in res[o..o + NB]
-            .iter_mut()
-            .zip(&drv[d * n + o..d * n + o + NB])
-        {
+        let s = drv_slot(d, usize::from(prev == Some(d)));
+        prev = Some(d);
+        for (ri, g) in res[o..o + NB].iter_mut().zip(&drv[s..s + NB]) {
             for l in 0..LANES {
                 ri[l] -= g[l] * mu[l];
             }
