@@ -275,3 +275,46 @@ fn a_model_without_anatomical_frames_writes_none_and_refuses_their_options() {
     let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
     assert!(err.contains("jcs, proximal, distal or global"), "{err}");
 }
+
+/// The walk processed in blocks of 64 frames (`block_frames`): a model with anatomical
+/// frames keeps the whole trial's results for its gait outputs, which are those of the walk
+/// processed whole (the blocks' smoothing is the whole trial's to round-off).
+#[test]
+fn a_walk_processed_in_blocks_gives_the_same_gait_outputs() {
+    let (whole, blocks) = (
+        tempfile::tempdir().expect("tempdir"),
+        tempfile::tempdir().expect("tempdir"),
+    );
+    let settings = blocks.path().join("blocks.json");
+    std::fs::write(&settings, r#"{"block_frames": 64}"#).expect("settings");
+    process(whole.path(), &[]);
+    process(
+        blocks.path(),
+        &["--settings", settings.to_str().expect("utf-8 path")],
+    );
+    for (file, tol) in [
+        ("joint_angles.csv", 1e-6),
+        ("joint_moments.csv", 1e-6),
+        ("joint_powers.csv", 1e-5),
+        ("kinematics.csv", 1e-8),
+    ] {
+        let (a, b) = (
+            read_csv(&whole.path().join("out").join(file)),
+            read_csv(&blocks.path().join("out").join(file)),
+        );
+        assert_eq!(a.0, b.0, "{file}: columns");
+        assert_eq!(a.1.len(), b.1.len(), "{file}: rows");
+        let mut worst: f64 = 0.0;
+        for (ra, rb) in a.1.iter().zip(&b.1) {
+            for (x, y) in ra.iter().zip(rb) {
+                assert_eq!(x.is_finite(), y.is_finite(), "{file}");
+                if x.is_finite() {
+                    worst = worst.max((x - y).abs());
+                }
+            }
+        }
+        assert!(worst <= tol, "{file}: blocks differ by {worst:e}");
+    }
+    let cycles = |d: &Path| std::fs::read_to_string(d.join("out/gait_cycles.csv")).is_ok();
+    assert!(cycles(whole.path()) == cycles(blocks.path()));
+}
