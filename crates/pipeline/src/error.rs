@@ -219,11 +219,38 @@ pub enum InputError {
 }
 
 /// The words of [`PipelineError::MarkerScale`]: the factor, and the unit it points to.
+/// Whether `x` is `factor` within 30 % (a marker-distance ratio explained by a unit).
+fn near_factor(x: f64, factor: f64) -> bool {
+    (x / factor - 1.0).abs() < 0.3
+}
+
+impl PipelineError {
+    /// For [`PipelineError::MarkerScale`]: the unit (`m`, `cm`, `mm`) the trial's numbers
+    /// are likely in, given the unit its file declares — the unit whose factor explains the
+    /// ratio by the same rule as the message; `None` for any other error, an unknown declared
+    /// unit, or a ratio no unit explains.
+    pub fn likely_unit(&self, declared: &str) -> Option<&'static str> {
+        let PipelineError::MarkerScale { ratio, .. } = self else {
+            return None;
+        };
+        let metres = |u: &str| match u {
+            "m" => Some(1.0),
+            "cm" => Some(0.01),
+            "mm" => Some(0.001),
+            _ => None,
+        };
+        let d = metres(declared)?;
+        ["m", "cm", "mm"].into_iter().find(|u| {
+            *u != declared && metres(u).is_some_and(|s| near_factor(d / ratio / s, 1.0))
+        })
+    }
+}
+
 fn scale_message(ratio: f64, pairs: usize) -> String {
     let factor = if ratio >= 1.0 { ratio } else { 1.0 / ratio };
     let likely = [(10.0, "ten"), (100.0, "a hundred"), (1000.0, "a thousand")]
         .into_iter()
-        .find(|(f, _)| (factor / f - 1.0).abs() < 0.3);
+        .find(|(f, _)| near_factor(factor, *f));
     let what = match (likely, ratio >= 1.0) {
         (Some((_, w)), true) => format!(
             "the coordinates look {w} times too large for the units the file declares \

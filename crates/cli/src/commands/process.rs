@@ -899,21 +899,7 @@ fn force_line(r: &pipeline::ForceRecord) -> String {
 /// For a trial refused at the wrong scale, the unit its numbers are likely in, given the
 /// unit the file declares (`m`, `cm`, `mm`); empty otherwise.
 fn likely_unit(e: &pipeline::PipelineError, declared: &str) -> String {
-    let pipeline::PipelineError::MarkerScale { ratio, .. } = e else {
-        return String::new();
-    };
-    let scale = |u: &str| match u {
-        "m" => Some(1.0),
-        "cm" => Some(0.01),
-        "mm" => Some(0.001),
-        _ => None,
-    };
-    let Some(d) = scale(declared) else {
-        return String::new();
-    };
-    ["m", "cm", "mm"]
-        .into_iter()
-        .find(|u| scale(u).is_some_and(|s| ((d / ratio) / s - 1.0).abs() < 0.3 && *u != declared))
+    e.likely_unit(declared)
         .map(|u| format!(". The file declares {declared}; its numbers look like {u}"))
         .unwrap_or_default()
 }
