@@ -17,4 +17,5 @@ pub mod io;
 pub mod options;
 pub mod output_set;
 pub mod plots;
+pub mod progress;
 pub mod report;

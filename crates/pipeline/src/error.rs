@@ -240,9 +240,9 @@ impl PipelineError {
             _ => None,
         };
         let d = metres(declared)?;
-        ["m", "cm", "mm"].into_iter().find(|u| {
-            *u != declared && metres(u).is_some_and(|s| near_factor(d / ratio / s, 1.0))
-        })
+        ["m", "cm", "mm"]
+            .into_iter()
+            .find(|u| *u != declared && metres(u).is_some_and(|s| near_factor(d / ratio / s, 1.0)))
     }
 }
 

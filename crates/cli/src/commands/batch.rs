@@ -22,11 +22,10 @@
 
 use anyhow::{bail, Context};
 use clap::Parser;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::ffi::OsString;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -416,21 +415,11 @@ fn write_summary(path: &Path, rows: &[Outcome]) -> anyhow::Result<()> {
 
 /// The progress bar over trials (hidden unless stderr is a terminal and not `--quiet`).
 fn bar(n: usize, quiet: bool) -> ProgressBar {
-    let visible = !quiet && std::io::stderr().is_terminal();
-    let bar = ProgressBar::with_draw_target(
-        Some(n as u64),
-        if visible {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
-    if let Ok(s) = ProgressStyle::with_template(
+    cli::progress::bar(
+        n as u64,
         "[{elapsed_precise}] {bar:30} {pos}/{len} trials, about {eta} left {msg}",
-    ) {
-        bar.set_style(s);
-    }
-    bar
+        quiet,
+    )
 }
 
 /// Runs `kinecon batch`.

@@ -21,12 +21,11 @@
 use anyhow::{bail, Context};
 use cli::accuracy::{compare, Comparison, Truth};
 use filter::Cutoff;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::ProgressBar;
 use natcoord::Model;
 use pipeline::{LoadedTrial, MarkerTrialExt, Outcome, ParameterSource, ProcessSettings, Sequence};
 use projection::MetricKind;
 use serde_json::json;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -235,21 +234,12 @@ struct Progress {
 
 impl Progress {
     fn new(quiet: bool, stages: u64) -> Progress {
-        let visible = !quiet && std::io::stderr().is_terminal();
-        let bar = ProgressBar::with_draw_target(
-            Some(stages),
-            if visible {
-                ProgressDrawTarget::stderr()
-            } else {
-                ProgressDrawTarget::hidden()
-            },
+        let bar = cli::progress::bar(
+            stages,
+            "{spinner} [{elapsed_precise}] {bar:24} {pos}/{len} {msg}",
+            quiet,
         );
-        if let Ok(style) =
-            ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:24} {pos}/{len} {msg}")
-        {
-            bar.set_style(style);
-        }
-        if visible {
+        if cli::progress::visible(quiet) {
             bar.enable_steady_tick(Duration::from_millis(120));
         }
         Progress { bar }

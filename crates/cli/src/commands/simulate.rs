@@ -339,21 +339,18 @@ fn simulate_with_progress(
     (q0, qd0): (&[f64], &[f64]),
     settings: &SimulationSettings,
 ) -> Result<driven::Simulation, driven::DrivenError> {
-    use std::io::IsTerminal;
     let mut bar: Option<indicatif::ProgressBar> = None;
-    let visible = std::io::stderr().is_terminal();
+    let visible = cli::progress::visible(false);
     let mut progress = |done: usize, all: usize| {
         if !visible || all < PROGRESS_FROM_STEPS || (done % 1024 != 0 && done != all) {
             return;
         }
         let b = bar.get_or_insert_with(|| {
-            let b = indicatif::ProgressBar::new(all as u64);
-            if let Ok(style) = indicatif::ProgressStyle::with_template(
+            cli::progress::bar(
+                all as u64,
                 "simulate [{elapsed_precise}] {bar:24} {pos}/{len} steps, {eta} left",
-            ) {
-                b.set_style(style);
-            }
-            b
+                false,
+            )
         });
         b.set_position(done as u64);
         if done == all {
