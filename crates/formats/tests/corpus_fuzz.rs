@@ -11,86 +11,11 @@ mod common;
 use common::*;
 use proptest::prelude::*;
 
-#[derive(Debug, Clone)]
-enum Op {
-    Set(usize, u8),
-    Truncate(usize),
-    Delete(usize, usize),
-    Insert(usize, Vec<u8>),
-    /// The block of `len` bytes at `pos` repeated `times` more times in place.
-    Repeat(usize, usize, usize),
-}
+use testkit::mutate::{apply, cases, Op};
 
-/// Cases per fuzz target: `PROPTEST_CASES` when set (to run longer), else 200.
-fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(200)
-}
-
+/// A mutation of this format (its syntax bytes, blocks repeated up to 512 bytes).
 fn op() -> impl Strategy<Value = Op> {
-    let interesting = prop_oneof![
-        any::<u8>(),
-        Just(b'\t'),
-        Just(b'\n'),
-        Just(b'-'),
-        Just(b'.'),
-        Just(b'9'),
-        Just(b'e'),
-        Just(b'='),
-        Just(b','),
-        Just(0xFFu8),
-        Just(0u8),
-    ];
-    // positions are fractions of the file length, biased to the start (headers)
-    let pos = prop_oneof![0usize..4096, 0usize..usize::MAX];
-    prop_oneof![
-        6 => (pos.clone(), interesting).prop_map(|(p, b)| Op::Set(p, b)),
-        1 => (0usize..usize::MAX).prop_map(Op::Truncate),
-        1 => (pos.clone(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
-        1 => (pos.clone(), proptest::collection::vec(any::<u8>(), 1..16)).prop_map(|(p, v)| Op::Insert(p, v)),
-        1 => (pos, 1usize..512, 1usize..4).prop_map(|(p, n, k)| Op::Repeat(p, n, k)),
-    ]
-}
-
-fn apply(mut b: Vec<u8>, ops: &[Op]) -> Vec<u8> {
-    for o in ops {
-        if b.is_empty() {
-            break;
-        }
-        match o {
-            Op::Set(p, v) => {
-                let n = b.len();
-                b[p % n] = *v;
-            }
-            Op::Truncate(l) => {
-                let n = b.len();
-                b.truncate(l % n);
-            }
-            Op::Delete(p, k) => {
-                let p = p % b.len();
-                let e = (p + k).min(b.len());
-                b.drain(p..e);
-            }
-            Op::Insert(p, v) => {
-                let p = p % b.len();
-                b.splice(p..p, v.iter().copied());
-            }
-            Op::Repeat(p, n, k) => {
-                let p = p % b.len();
-                let block = b[p..(p + n).min(b.len())].to_vec();
-                let copies: Vec<u8> = block
-                    .iter()
-                    .copied()
-                    .cycle()
-                    .take(block.len() * k)
-                    .collect();
-                b.splice(p..p, copies);
-            }
-        }
-    }
-    b
+    testkit::mutate::op(b"\t\n-.9e=,\xff\x00", 512)
 }
 
 fn load(rel: &str) -> Vec<u8> {

@@ -4,77 +4,11 @@
 
 use proptest::prelude::*;
 
-/// Cases: `PROPTEST_CASES` when set, else 200.
-fn cases() -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(200)
-}
+use testkit::mutate::{apply, cases, Op};
 
-#[derive(Debug, Clone)]
-enum Op {
-    Set(usize, u8),
-    Truncate(usize),
-    Delete(usize, usize),
-    Insert(usize, Vec<u8>),
-    Repeat(usize, usize, usize),
-}
-
+/// A mutation of this format (its syntax bytes, blocks repeated up to 256 bytes).
 fn op() -> impl Strategy<Value = Op> {
-    let byte = prop_oneof![
-        any::<u8>(),
-        Just(b'{'),
-        Just(b'}'),
-        Just(b'['),
-        Just(b'"'),
-        Just(b','),
-        Just(b'-'),
-        Just(b'9'),
-        Just(b'e'),
-        Just(b'0'),
-    ];
-    prop_oneof![
-        6 => (any::<usize>(), byte).prop_map(|(p, b)| Op::Set(p, b)),
-        1 => any::<usize>().prop_map(Op::Truncate),
-        1 => (any::<usize>(), 1usize..64).prop_map(|(p, n)| Op::Delete(p, n)),
-        1 => (any::<usize>(), proptest::collection::vec(any::<u8>(), 1..16))
-            .prop_map(|(p, v)| Op::Insert(p, v)),
-        1 => (any::<usize>(), 1usize..256, 1usize..4).prop_map(|(p, n, k)| Op::Repeat(p, n, k)),
-    ]
-}
-
-fn apply(mut b: Vec<u8>, ops: &[Op]) -> Vec<u8> {
-    for o in ops {
-        if b.is_empty() {
-            break;
-        }
-        let n = b.len();
-        match o {
-            Op::Set(p, v) => b[p % n] = *v,
-            Op::Truncate(l) => b.truncate(l % n),
-            Op::Delete(p, k) => {
-                let p = p % n;
-                b.drain(p..(p + k).min(n));
-            }
-            Op::Insert(p, v) => {
-                let p = p % n;
-                b.splice(p..p, v.iter().copied());
-            }
-            Op::Repeat(p, len, k) => {
-                let p = p % n;
-                let block = b[p..(p + len).min(n)].to_vec();
-                let copies: Vec<u8> = block
-                    .iter()
-                    .copied()
-                    .cycle()
-                    .take(block.len() * k)
-                    .collect();
-                b.splice(p..p, copies);
-            }
-        }
-    }
-    b
+    testkit::mutate::op(b"{}[\",-9e0", 256)
 }
 
 proptest! {

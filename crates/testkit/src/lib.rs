@@ -14,7 +14,8 @@
 //!   ([`truth_point_force`]), model-free: the caller names the joints or the force; the
 //!   benchmark's TRC ([`read_trc_mm`], [`read_trc_m`]) and MOT ([`read_mot`],
 //!   [`read_mot_file`]); the number arrays of the JSON reference vectors ([`floats`]).
-//! - **Seeded test data:** [`uniform`], one reproducible generator without a dependency.
+//! - **Seeded test data:** [`uniform`], one reproducible generator without a dependency;
+//!   the fuzz targets' byte mutations ([`mutate`]).
 //!
 //! The helpers panic, naming the file (and line or column), when a reference is missing or
 //! malformed: in a test that is the failure to report, and the references are not user data.
@@ -33,6 +34,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod mutate;
 mod random;
 mod tables;
 mod text;
