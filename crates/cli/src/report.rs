@@ -93,7 +93,7 @@ pub fn smoother_text(o: &Outcome) -> String {
             )
         }
         Smoother::Spline(s) => format!(
-            "smoothing spline of degree {} (penalty on the {}th derivative), maximum-likelihood λ ÷ {} {}, log10 λ {}, half-power frequency {}",
+            "smoothing spline of degree {} (penalty on the {}th derivative), maximum-likelihood λ ÷ {} {}{}, log10 λ {}, half-power frequency {}",
             2 * s.order - 1,
             s.order,
             s.smoothing_factor,
@@ -102,12 +102,40 @@ pub fn smoother_text(o: &Outcome) -> String {
             } else {
                 "per signal"
             },
+            search_note(s, o),
             range(""),
             match half_powers(o, s.order).as_slice() {
                 [] => String::from("n/a"),
                 h => format!("{:.1}–{:.1} Hz (median {:.1})", h[0], h[h.len() - 1], h[h.len() / 2]),
             }
         ),
+    }
+}
+
+/// ", searched on every k-th frame (k at the trial's rate; `search_rate_hz`)" when the search
+/// was decimated, else nothing.
+fn search_note(s: &filter::SplineSettings, o: &Outcome) -> String {
+    let dt = match o.time.as_slice() {
+        [a, b, ..] => b - a,
+        _ => return String::new(),
+    };
+    match (s.search_step(dt), s.search_rate_hz) {
+        (k, Some(r)) if k > 1 => format!(
+            ", searched on every {} frame ({:.0} Hz; search_rate_hz {r} Hz) and carried back at the same half-power frequency",
+            ordinal(k),
+            1.0 / (dt * k as f64)
+        ),
+        _ => String::new(),
+    }
+}
+
+/// 2nd, 3rd, 4th, ...
+fn ordinal(k: usize) -> String {
+    match k % 10 {
+        2 if k % 100 != 12 => format!("{k}nd"),
+        3 if k % 100 != 13 => format!("{k}rd"),
+        1 if k % 100 != 11 => format!("{k}st"),
+        _ => format!("{k}th"),
     }
 }
 

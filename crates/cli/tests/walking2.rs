@@ -278,9 +278,10 @@ fn walking2_c3d_calibrates_from_the_walk_and_processes_end_to_end() {
     // issue 22 §2: the pelvis residual force, RMS of its magnitude over 2.45–3.15 s, the
     // frames in which every foot on the ground is on a plate (left strike on plate 2 to the
     // right foot leaving plate 1; outside them a foot stands off the plates and the
-    // residual carries its share of the body weight): 81 N, 12.8 % of the body weight, with
-    // the torso segment and the plate offsets removed (169 N with the upper body rigid on
-    // the pelvis; docs/ACCURACY.md)
+    // residual carries its share of the body weight): 54 N, 8.6 % of the body weight, with
+    // the torso segment, the plate offsets removed and λ searched at 100 Hz (81 N, 12.8 %,
+    // searched at the trial's 250 Hz; 169 N with the upper body rigid on the pelvis;
+    // docs/ACCURACY.md)
     let (it, fx) = (column(&h, "time"), column(&h, "ground_pelvis_Fx"));
     let res: Vec<f64> = rows
         .iter()
@@ -299,5 +300,5 @@ fn walking2_c3d_calibrates_from_the_walk_and_processes_end_to_end() {
         "pelvis residual over the on-plate frames: {rms:.0} N ({:.1} % of the body weight)",
         100.0 * rms / (mass * G)
     );
-    assert!(rms < 0.15 * mass * G, "pelvis residual {rms} N");
+    assert!(rms < 0.10 * mass * G, "pelvis residual {rms} N");
 }

@@ -167,6 +167,7 @@ impl Default for ProcessSettings {
                 order: DEFAULT_SPLINE_ORDER,
                 smoothing_factor: 1.0,
                 shared_lambda: true,
+                search_rate_hz: Some(DEFAULT_SEARCH_RATE_HZ),
                 ..SplineSettings::default()
             }),
             parameters: ParameterSource::Model,
@@ -210,6 +211,14 @@ pub const DEFAULT_END_BLEND_WEIGHT: f64 = 0.5;
 /// Length of the end segments smoothed for the end blend ([`ProcessSettings::end_blend_s`]),
 /// s (at least 10 × the blend).
 pub const END_SEGMENT_S: f64 = 4.0;
+
+/// Default [`filter::SplineSettings::search_rate_hz`], Hz: the spline's likelihood search of a
+/// trial sampled faster than 100 Hz runs on every k-th frame (k = ⌈rate / 100⌉) and λ is
+/// carried back at the same half-power frequency — marker error correlated over tens of ms
+/// is otherwise taken for motion (docs/ACCURACY.md, "Correlated marker noise at high rates":
+/// at 250 Hz the defaults' torque error 0.70 → 0.11 N·m). Trials at 100 Hz or less are
+/// searched as they are.
+pub const DEFAULT_SEARCH_RATE_HZ: f64 = 100.0;
 
 /// Default order m of the smoothing spline's penalty ∫(f⁽ᵐ⁾)² (a spline of degree 2m − 1):
 /// m = 5 measured best for joint loads (docs/ACCURACY.md).

@@ -78,6 +78,14 @@ pub struct SplineSettings {
     /// concentrated out ([`shared_log_lambda`]); `false` (the default): each signal its own
     /// likelihood optimum. One signal alone gets the same λ either way.
     pub shared_lambda: bool,
+    /// Highest rate of the likelihood search, Hz (`None`, the default: the signal's own
+    /// rate). A signal sampled faster is searched on every k-th sample, k = ⌈rate /
+    /// `search_rate_hz`⌉, and the λ found carried back to the full rate at the same
+    /// half-power frequency (log₁₀ λ − log₁₀ k; [`SplineSettings::half_power_hz`]), then
+    /// smoothed at the full rate: marker error correlated over several frames (skin and
+    /// cluster motion) is taken for motion by a white-noise likelihood on densely sampled
+    /// trials (docs/ACCURACY.md, "Correlated marker noise at high rates").
+    pub search_rate_hz: Option<f64>,
 }
 
 impl Default for SplineSettings {
@@ -88,6 +96,7 @@ impl Default for SplineSettings {
             log_lambda: None,
             smoothing_factor: 1.0,
             shared_lambda: false,
+            search_rate_hz: None,
         }
     }
 }
@@ -97,6 +106,27 @@ impl SplineSettings {
     pub const MIN_ORDER: usize = 3;
     /// The largest order accepted (the orders the filter is built for, 3 to 7).
     pub const MAX_ORDER: usize = 7;
+
+    /// The decimation of the likelihood search for samples `dt` s apart: k = ⌈1 / (dt ·
+    /// `search_rate_hz`)⌉ (1: the search at the signal's rate).
+    pub fn search_step(&self, dt: f64) -> usize {
+        match self.search_rate_hz {
+            Some(r) if r > 0.0 && dt > 0.0 && dt * r < 1.0 => {
+                // (a rate within 1e-9 of a multiple of the search rate is that multiple)
+                ((1.0 / (dt * r)) - 1e-9).ceil().max(1.0) as usize
+            }
+            _ => 1,
+        }
+    }
+
+    /// These settings for the search on every k-th sample ([`Self::search_step`]): no
+    /// further decimation.
+    pub(crate) fn for_decimated(&self) -> SplineSettings {
+        SplineSettings {
+            search_rate_hz: None,
+            ..self.clone()
+        }
+    }
 
     /// Whether `order` is one the filter is built for.
     pub(crate) fn order_supported(&self) -> bool {
@@ -131,6 +161,13 @@ impl SplineSettings {
         if let Some(v) = self.log_lambda {
             if !v.is_finite() {
                 return Err(format!("log_lambda must be finite, got {v}"));
+            }
+        }
+        if let Some(r) = self.search_rate_hz {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(format!(
+                    "search_rate_hz must be a positive number of Hz, got {r}"
+                ));
             }
         }
         if !(self.smoothing_factor.is_finite() && self.smoothing_factor > 0.0) {
@@ -176,12 +213,23 @@ fn smooth_d<const D: usize>(y_raw: &[f64], dt: f64, settings: &SplineSettings) -
     let log_lambda = match settings.log_lambda {
         Some(v) => v,
         None => {
-            let obj = |ll: f64, prune: f64| neg2_log_likelihood::<D>(y, dt, 10f64.powf(ll), prune);
+            // on every k-th sample (`search_rate_hz`), carried back at the same half-power
+            // frequency
+            let k = settings.search_step(dt);
+            let dec: Vec<f64>;
+            let ys = if k > 1 {
+                dec = y.iter().step_by(k).copied().collect();
+                &dec[..]
+            } else {
+                y
+            };
+            let h = dt * k as f64;
+            let obj = |ll: f64, prune: f64| neg2_log_likelihood::<D>(ys, h, 10f64.powf(ll), prune);
             search(
                 &obj,
                 settings.log_lambda_range[0],
                 settings.log_lambda_range[1],
-            )
+            ) - (k as f64).log10()
         }
     };
     finish::<D>(y, y0, scale, dt, log_lambda, settings)

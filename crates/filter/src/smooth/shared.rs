@@ -37,6 +37,17 @@ pub fn shared_log_lambda(signals: &[&[f64]], dt: f64, settings: &SplineSettings)
     if let Some(v) = settings.log_lambda {
         return Some(v);
     }
+    let k = settings.search_step(dt);
+    if k > 1 {
+        // on every k-th sample, carried back at the same half-power frequency
+        let dec: Vec<Vec<f64>> = signals
+            .iter()
+            .map(|y| y.iter().step_by(k).copied().collect())
+            .collect();
+        let refs: Vec<&[f64]> = dec.iter().map(|y| &y[..]).collect();
+        return shared_log_lambda(&refs, dt * k as f64, &settings.for_decimated())
+            .map(|v| v - (k as f64).log10());
+    }
     let ys: Vec<Vec<f64>> = signals
         .iter()
         .filter(|y| matches!(trivial(y, dt), Trivial::Smooth))

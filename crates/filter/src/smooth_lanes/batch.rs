@@ -137,6 +137,33 @@ impl<'s, const D: usize> Batch<'s, D> {
 
     /// The likelihood search of every pending signal: (pending entry, log₁₀ λ).
     fn search(&self) -> Vec<(usize, f64)> {
+        let k = self.settings.search_step(self.dt);
+        if k > 1 {
+            // on every k-th sample (`search_rate_hz`), carried back at the same half-power
+            // frequency, as the one-signal search does
+            let pending: Vec<Pending> = self
+                .pending
+                .iter()
+                .map(|(i, y, y0, s)| (*i, y.iter().step_by(k).copied().collect(), *y0, *s))
+                .collect();
+            let complete = pending
+                .iter()
+                .map(|p| p.1.iter().all(|v| v.is_finite()))
+                .collect();
+            let settings = self.settings.for_decimated();
+            let sub = Batch::<D> {
+                pending,
+                complete,
+                dt: self.dt * k as f64,
+                settings: &settings,
+            };
+            let down = (k as f64).log10();
+            return sub
+                .search()
+                .into_iter()
+                .map(|(e, ll)| (e, ll - down))
+                .collect();
+        }
         let mut idx: Vec<usize> = (0..self.pending.len()).collect();
         idx.sort_by_key(|&k| self.class(k));
         let best = self.grid(&idx);

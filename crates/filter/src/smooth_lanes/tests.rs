@@ -318,3 +318,63 @@ fn the_lambdas_alone_are_the_ones_the_smoothing_uses() {
         }
     }
 }
+
+/// `search_rate_hz`: the likelihood search on every k-th sample (k = ⌈rate / search rate⌉),
+/// its λ carried back at the same half-power frequency (log₁₀ λ − log₁₀ k): the one-signal
+/// path gives the decimated signal's λ minus log₁₀ k, the lanes the same bit for bit, the
+/// shared λ likewise; a rate at or below the search rate is searched as it is.
+#[test]
+fn a_search_rate_searches_every_kth_sample_at_the_same_half_power_frequency() {
+    let s = SplineSettings {
+        order: 5,
+        search_rate_hz: Some(100.0),
+        ..SplineSettings::default()
+    };
+    assert_eq!(
+        [0.01, 0.004, 0.005, 1.0 / 120.0, 0.02].map(|dt| s.search_step(dt)),
+        [1, 3, 2, 2, 1]
+    );
+    let (dt, k) = (0.004, 3usize);
+    let sigs = [signal(2500, 11, 1.1, 0.01), signal(2500, 12, 0.6, 0.02)];
+    let refs: Vec<&[f64]> = sigs.iter().map(|x| &x[..]).collect();
+    let dec: Vec<Vec<f64>> = sigs
+        .iter()
+        .map(|x| x.iter().step_by(k).copied().collect())
+        .collect();
+    let dec_refs: Vec<&[f64]> = dec.iter().map(|x| &x[..]).collect();
+    let plain = SplineSettings {
+        search_rate_hz: None,
+        ..s.clone()
+    };
+    let down = (k as f64).log10();
+    let lanes = smooth_splines(&refs, dt, &s);
+    for (c, y) in refs.iter().enumerate() {
+        let full = smooth_spline(y, dt, &s).expect("smoothed");
+        let d = smooth_spline(dec_refs[c], dt * k as f64, &plain).expect("decimated");
+        assert_eq!(full.log_lambda.to_bits(), (d.log_lambda - down).to_bits());
+        let (a, b) = (
+            SplineSettings::half_power_hz(5, full.log_lambda, dt).expect("f_c"),
+            SplineSettings::half_power_hz(5, d.log_lambda, dt * k as f64).expect("f_c"),
+        );
+        assert!((a / b - 1.0).abs() < 1e-12, "{a} Hz vs {b} Hz");
+        assert_same(&lanes[c], &Some(full), &format!("signal {c}: lanes"));
+    }
+    let shared = SplineSettings {
+        shared_lambda: true,
+        ..s.clone()
+    };
+    let joint = crate::shared_log_lambda(&refs, dt, &shared).expect("shared");
+    let joint_dec = crate::shared_log_lambda(&dec_refs, dt * k as f64, &plain).expect("shared");
+    assert_eq!(joint.to_bits(), (joint_dec - down).to_bits());
+    // at or below the search rate nothing changes
+    let at_100 = SplineSettings {
+        search_rate_hz: Some(100.0),
+        ..plain.clone()
+    };
+    let y = &refs[0][..1000];
+    assert_same(
+        &smooth_spline(y, 0.01, &at_100),
+        &smooth_spline(y, 0.01, &plain),
+        "100 Hz",
+    );
+}
