@@ -12,7 +12,13 @@
 //! `joint_powers.csv` and, cut at the gait events, `gait_cycles.csv` and the gait panels
 //! (`cli::anatomical`). The folder is written as one set (`cli::output_set`: every check
 //! first, a lock, a staging folder put in place of `--out` once every file is written); no
-//! input may lie inside it.
+//! input may lie inside it. The kinematics, loads and corrected markers are written block by
+//! block as `pipeline::process_streamed` hands them over (`cli::block_out`), so that a long
+//! trial keeps only its per-frame record in memory.
+//!
+//! (The file is just over 1,000 lines: the command's clap arguments with their help texts,
+//! about 150 lines, sit beside the run they configure, and the report's assembly beside the
+//! writers whose files it lists.)
 //!
 //! Settings: `ProcessSettings::default()`, or the file given by `--settings`, then the
 //! options given on the command line on top (`--cutoff-hz`/`--order` select the Butterworth
