@@ -20,22 +20,11 @@ fn kinecon() -> Command {
     Command::new(env!("CARGO_BIN_EXE_kinecon"))
 }
 
-/// `kinecon process` of the shared benchmark into `out`, with `extra` options.
+/// `kinecon process` of the shared benchmark into `out`, with `extra` options (quiet).
 fn process(out: &Path, extra: &[&str]) -> Output {
-    kinecon()
-        .arg("process")
-        .arg("--quiet")
-        .arg("--model")
-        .arg(model_path())
-        .arg("--markers")
-        .arg(bench("markers_noisy_3mm.trc"))
-        .arg("--forces")
-        .arg(bench("external_forces.mot"))
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .output()
-        .expect("run kinecon")
+    let mut c = common::process_bench(out, extra);
+    c.arg("--quiet");
+    c.output().expect("run kinecon")
 }
 
 fn stderr(o: &Output) -> String {

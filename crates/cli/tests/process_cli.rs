@@ -17,19 +17,7 @@ mod common;
 use common::{bench, model_path, read_csv};
 
 fn process(out: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
-    Command::cargo_bin("kinecon")
-        .expect("binary")
-        .arg("process")
-        .arg("--model")
-        .arg(model_path())
-        .arg("--markers")
-        .arg(bench("markers_noisy_3mm.trc"))
-        .arg("--forces")
-        .arg(bench("external_forces.mot"))
-        .arg("--out")
-        .arg(out)
-        .args(extra)
-        .assert()
+    common::process_bench(out, extra).assert()
 }
 
 fn report(out: &Path) -> Value {

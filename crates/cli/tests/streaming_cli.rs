@@ -6,25 +6,13 @@
 //! and inverse dynamics run block by block. The run says that it went in blocks; the
 //! per-frame record (frames.csv, report.json) covers every frame.
 
-use assert_cmd::Command;
 use serde_json::Value;
 use std::path::Path;
 
 mod common;
-use common::{bench, model_path};
 
 fn process(out: &Path, settings: Option<&Path>) -> String {
-    let mut c = Command::cargo_bin("kinecon").expect("binary");
-    c.arg("process")
-        .arg("--model")
-        .arg(model_path())
-        .arg("--markers")
-        .arg(bench("markers_noisy_3mm.trc"))
-        .arg("--forces")
-        .arg(bench("external_forces.mot"))
-        .arg("--out")
-        .arg(out)
-        .arg("--no-plots");
+    let mut c = common::process_bench(out, &["--no-plots"]);
     if let Some(s) = settings {
         c.arg("--settings").arg(s);
     }
