@@ -309,21 +309,10 @@ pub fn input_from_reference(
     markers: &[Vec<[f64; 3]>],
     rate_hz: f64,
 ) -> pipeline::TrialInput {
-    let forces = match r.force.body {
-        Some(body) => vec![invdyn::ExternalForceSeries {
-            name: r.force.name.clone(),
-            body,
-            time: r.time().to_vec(),
-            force: r.force.force.clone(),
-            point: r.force.point.clone(),
-            torque: Vec::new(),
-        }],
-        None => Vec::new(),
-    };
     pipeline::TrialInput {
         rate_hz,
         time: r.time().to_vec(),
         markers: markers.iter().flatten().copied().collect(),
-        forces,
+        forces: r.force_series().into_iter().collect(),
     }
 }

@@ -8,7 +8,7 @@
 //! rate must be at least 3× worse on the correlated noise (measured 2026-12-22: defaults
 //! 0.110 N·m against 0.259 at 5 Hz and 0.702 searched at 250 Hz; white 0.033 against 0.210).
 
-use invdyn::{ExternalForceSeries, TrialDynamics};
+use invdyn::TrialDynamics;
 use pipeline::{process, ProcessSettings, Smoother, TrialInput};
 
 const RATE: f64 = 250.0;
@@ -56,19 +56,8 @@ fn bench() -> Bench {
                 .collect()
         })
         .collect();
-    let input = |markers: Vec<Vec<[f64; 3]>>| TrialInput {
-        rate_hz: RATE,
-        time: r.time().to_vec(),
-        markers: markers.concat(),
-        forces: vec![ExternalForceSeries {
-            name: r.force.name.clone(),
-            body: r.force.body.expect("the tip's body"),
-            time: r.time().to_vec(),
-            force: r.force.force.clone(),
-            point: r.force.point.clone(),
-            torque: Vec::new(),
-        }],
-    };
+    let input =
+        |markers: Vec<Vec<[f64; 3]>>| cli::accuracy::input_from_reference(&r, &markers, RATE);
     Bench {
         model,
         truth,

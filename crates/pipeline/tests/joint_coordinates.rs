@@ -5,7 +5,7 @@
 //! kinematics). A model or a trial the joint chain cannot take is an error that says why,
 //! never a fallback to another sequence.
 
-use invdyn::{ExternalForceSeries, TrialDynamics};
+use invdyn::TrialDynamics;
 use natcoord::Model;
 use pipeline::{process, Outcome, ProcessSettings, Sequence, TrialInput};
 use synth::{CoordinateMotion, Reference};
@@ -20,14 +20,7 @@ fn walk_trial(model: &Model, walk: &CoordinateMotion) -> (Reference, TrialDynami
         rate_hz: walk.rate_hz,
         time: r.time().to_vec(),
         markers: noisy.concat(),
-        forces: vec![ExternalForceSeries {
-            name: r.force.name.clone(),
-            body: r.force.body.expect("the foot's body"),
-            time: r.time().to_vec(),
-            force: r.force.force.clone(),
-            point: r.force.point.clone(),
-            torque: Vec::new(),
-        }],
+        forces: vec![r.force_series().expect("the foot's body")],
     };
     (r, truth, input)
 }

@@ -7,7 +7,6 @@
 //! marker missing over frames 1980–2029 (across the block boundary at 2000) and over the
 //! first 30 frames.
 
-use invdyn::ExternalForceSeries;
 use pipeline::{
     process, process_streamed, Block, BlockSink, Outcome, PipelineError, ProcessSettings,
     TrialInput,
@@ -33,14 +32,7 @@ fn trial() -> (natcoord::Model, TrialInput) {
         rate_hz: motion.rate_hz,
         time: r.time().to_vec(),
         markers,
-        forces: vec![ExternalForceSeries {
-            name: r.force.name.clone(),
-            body: r.force.body.expect("the tip's body"),
-            time: r.time().to_vec(),
-            force: r.force.force.clone(),
-            point: r.force.point.clone(),
-            torque: Vec::new(),
-        }],
+        forces: vec![r.force_series().expect("the tip's body")],
     };
     (model, input)
 }

@@ -131,6 +131,19 @@ impl Reference {
     pub fn time(&self) -> &[f64] {
         &self.joints.time
     }
+
+    /// The applied force as an external-force series on its body, sampled at the
+    /// reference's times (no free moment); `None` when it acts on no single body.
+    pub fn force_series(&self) -> Option<invdyn::ExternalForceSeries> {
+        Some(invdyn::ExternalForceSeries {
+            name: self.force.name.clone(),
+            body: self.force.body?,
+            time: self.time().to_vec(),
+            force: self.force.force.clone(),
+            point: self.force.point.clone(),
+            torque: Vec::new(),
+        })
+    }
 }
 
 /// Generates the exact reference data of `motion` on `model` (a tree of joints whose
