@@ -16,7 +16,6 @@ use anyhow::Context;
 use invdyn::TrialDynamics;
 use natcoord::Model;
 use pipeline::{Block, BlockSink, Collector, Kinematics, Outcome, Streamed};
-use projection::{FrameReport, RatesReport};
 use std::path::{Path, PathBuf};
 
 /// The four tables and the TRC of one run, open in the output folder.
@@ -55,34 +54,14 @@ enum Kept {
     Record(Box<Record>),
 }
 
-/// The per-frame record of a trial whose tables were written block by block, and its first
-/// block (for the plots).
-#[derive(Default)]
+/// The per-frame record of a trial whose tables were written block by block — its blocks
+/// collected without kinematics and with the loads' statuses and residuals only — and its
+/// first block whole (for the plots).
 struct Record {
-    ik_reports: Vec<FrameReport>,
-    position_reports: Vec<FrameReport>,
-    rate_reports: Vec<RatesReport>,
-    loads: TrialDynamics,
-    baseline_loads: TrialDynamics,
+    all: Collector,
     /// Keep the first block.
     keep_first: bool,
     first: Option<Collector>,
-}
-
-impl Record {
-    /// Room for `frames` frames (the record grows once, not by doubling).
-    fn with_capacity(frames: usize, keep_first: bool) -> Record {
-        let mut r = Record {
-            ik_reports: Vec::with_capacity(frames),
-            position_reports: Vec::with_capacity(frames),
-            rate_reports: Vec::with_capacity(frames),
-            keep_first,
-            ..Record::default()
-        };
-        r.loads.reserve(frames);
-        r.baseline_loads.reserve(frames);
-        r
-    }
 }
 
 /// Σ|F|² and the count over the frames of every free joint's residual force (the pelvis
@@ -184,9 +163,11 @@ impl BlockOutputs {
             residual: ResidualSum::default(),
             kept: match keep {
                 Keep::Whole => Kept::Whole(Box::default()),
-                Keep::Record { first_block } => {
-                    Kept::Record(Box::new(Record::with_capacity(frames, first_block)))
-                }
+                Keep::Record { first_block } => Kept::Record(Box::new(Record {
+                    all: Collector::with_capacity(frames),
+                    keep_first: first_block,
+                    first: None,
+                })),
             },
             seconds: 0.0,
         })
@@ -237,11 +218,16 @@ impl BlockOutputs {
         match &mut self.kept {
             Kept::Whole(all) => all.block(b),
             Kept::Record(r) => {
-                r.ik_reports.extend_from_slice(b.ik_reports);
-                r.position_reports.extend_from_slice(&b.position_reports);
-                r.rate_reports.extend_from_slice(&b.rate_reports);
-                r.loads.append(b.loads.without_loads());
-                r.baseline_loads.append(b.baseline_loads.without_loads());
+                let record = Block {
+                    corrected: Kinematics::default(),
+                    baseline: Kinematics::default(),
+                    position_reports: b.position_reports.clone(),
+                    rate_reports: b.rate_reports.clone(),
+                    loads: b.loads.without_loads(),
+                    baseline_loads: b.baseline_loads.without_loads(),
+                    ..b
+                };
+                r.all.block(record)?;
                 if r.keep_first && r.first.is_none() {
                     let mut first = Collector::default();
                     first.block(b)?;
@@ -327,25 +313,5 @@ fn record_outcomes(r: Record, s: Streamed) -> (Outcome, Option<Outcome>) {
         };
         first.into_outcome(part)
     });
-    let outcome = Outcome {
-        settings: s.settings,
-        time: s.time,
-        measured: s.measured,
-        corrected: Kinematics::default(),
-        baseline: Kinematics::default(),
-        model: s.model,
-        parameters: s.parameters,
-        ik_reports: r.ik_reports,
-        position_reports: r.position_reports,
-        rate_reports: r.rate_reports,
-        loads: r.loads,
-        baseline_loads: r.baseline_loads,
-        gaps: s.gaps,
-        outliers: s.outliers,
-        flagged_frames: s.flagged_frames,
-        smoothing: s.smoothing,
-        timings: s.timings,
-        estimated_markers: s.estimated_markers,
-    };
-    (outcome, plotted)
+    (r.all.into_outcome(s), plotted)
 }

@@ -70,6 +70,20 @@ pub struct Collector {
 }
 
 impl Collector {
+    /// A collector with room for the reports and the loads of `frames` frames (they then
+    /// grow once, not by doubling; the kinematics grow as they come).
+    pub fn with_capacity(frames: usize) -> Collector {
+        let mut c = Collector {
+            ik_reports: Vec::with_capacity(frames),
+            position_reports: Vec::with_capacity(frames),
+            rate_reports: Vec::with_capacity(frames),
+            ..Collector::default()
+        };
+        c.loads.reserve(frames);
+        c.baseline_loads.reserve(frames);
+        c
+    }
+
     /// Frames collected so far.
     pub fn frames(&self) -> usize {
         self.loads.len()
