@@ -353,23 +353,7 @@ pub fn forces_coverage_warning(
     trial_time: &[f64],
     file: &str,
 ) -> Option<String> {
-    let time = &forces.first()?.time;
-    let (&t0, &t1) = (time.first()?, time.last()?);
-    let eps = 1e-9 * (t1 - t0).abs().max(1e-9);
-    let outside: Vec<f64> = trial_time
-        .iter()
-        .copied()
-        .filter(|&t| t < t0 - eps || t > t1 + eps)
-        .collect();
-    let (a, b) = (outside.first()?, outside.last()?);
-    Some(format!(
-        "{file} covers {t0} s to {t1} s, the trial {} s to {} s: {} of its {} frames \
-         (between {a} s and {b} s) get no external force",
-        trial_time[0],
-        trial_time[trial_time.len() - 1],
-        outside.len(),
-        trial_time.len()
-    ))
+    crate::loads::uncovered_frames_warning(&forces.first()?.time, trial_time, file)
 }
 
 /// Reads a MOT/STO (or CSV) external-loads file and maps it to the model's forces.

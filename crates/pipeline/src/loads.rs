@@ -731,26 +731,34 @@ pub(crate) fn coverage_warnings(
             unused.join(", ")
         ));
     }
-    let (Some(&t0), Some(&t1)) = (time.first(), time.last()) else {
-        return;
-    };
     if records.is_empty() {
         return;
     }
+    warnings.extend(uncovered_frames_warning(time, trial_time, file));
+}
+
+/// The warning for force samples at `time` (read from `file`) that do not cover the trial's
+/// frames at `trial_time`: those outside get no external force. `None` when every frame is
+/// covered or there are no samples.
+pub(crate) fn uncovered_frames_warning(
+    time: &[f64],
+    trial_time: &[f64],
+    file: &str,
+) -> Option<String> {
+    let (&t0, &t1) = (time.first()?, time.last()?);
     let eps = 1e-9 * (t1 - t0).abs().max(1e-9);
     let outside: Vec<f64> = trial_time
         .iter()
         .copied()
         .filter(|&t| t < t0 - eps || t > t1 + eps)
         .collect();
-    if let (Some(a), Some(b)) = (outside.first(), outside.last()) {
-        warnings.push(format!(
-            "{file} covers {t0} s to {t1} s, the trial {} s to {} s: {} of its {} frames \
-             (between {a} s and {b} s) get no external force",
-            trial_time[0],
-            trial_time[trial_time.len() - 1],
-            outside.len(),
-            trial_time.len()
-        ));
-    }
+    let (a, b) = (outside.first()?, outside.last()?);
+    Some(format!(
+        "{file} covers {t0} s to {t1} s, the trial {} s to {} s: {} of its {} frames \
+         (between {a} s and {b} s) get no external force",
+        trial_time[0],
+        trial_time[trial_time.len() - 1],
+        outside.len(),
+        trial_time.len()
+    ))
 }
