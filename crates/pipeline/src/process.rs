@@ -449,11 +449,7 @@ fn baseline_branch(cx: &TrialContext) -> Result<Branch, PipelineError> {
     )?;
     laps.lap(Stage::SmoothingMeasured);
     let kept = (settings.sequence == Sequence::FilterThenProject).then(|| baseline.clone());
-    for &k in cx.flagged {
-        for a in [&mut baseline.q, &mut baseline.qd, &mut baseline.qdd] {
-            a[k * n..(k + 1) * n].fill(f64::NAN);
-        }
-    }
+    crate::stream::empty_flagged(cx.flagged, 0, cx.time.len(), n, &mut baseline);
     laps.restart();
     let loads = invdyn::InverseDynamics::new(cx.model_used, &settings.invdyn)?.solve(
         &baseline.q,

@@ -87,11 +87,7 @@ pub(crate) fn corrected_chain(
         Sequence::JointAngles => joint_angles(cx, &projector, &mut laps)?,
     };
     // Frames without enough markers stay empty.
-    for &k in cx.flagged {
-        for a in [&mut corrected.q, &mut corrected.qd, &mut corrected.qdd] {
-            a[k * n..(k + 1) * n].fill(f64::NAN);
-        }
-    }
+    crate::stream::empty_flagged(cx.flagged, 0, cx.time.len(), n, &mut corrected);
     let rate_reports = projector.rates(&corrected.q, &mut corrected.qd, &mut corrected.qdd)?;
     laps.lap(Stage::RateProjection);
 

@@ -109,7 +109,10 @@ pub(crate) fn stream_tail(
     sink: &mut dyn BlockSink,
 ) -> Result<Tail, PipelineError> {
     let settings = cx.settings;
-    let Smoother::Spline(spline) = settings.smoother.per_coordinate() else {
+    // the measured coordinates each with its own λ, the joint coordinates as set
+    let (Smoother::Spline(spline), Smoother::Spline(angle_spline)) =
+        (settings.smoother.per_coordinate(), &settings.smoother)
+    else {
         return Err(PipelineError::Settings(
             "blocks are smoothed with the spline smoother".into(),
         ));
@@ -121,11 +124,6 @@ pub(crate) fn stream_tail(
     laps.lap(Stage::SmoothingMeasured);
     let mut prep = prepare_joint_angles(cx, &mut laps)?;
     prep.ik_q = Vec::new(); // the IK positions were needed for the chain and the ends only
-    let Smoother::Spline(angle_spline) = &settings.smoother else {
-        return Err(PipelineError::Settings(
-            "blocks are smoothed with the spline smoother".into(),
-        ));
-    };
     let names = prep.chain.coordinate_names().to_vec();
     let angles = BlockSpline::fit(&prep.coords, prep.nx, cx.dt, angle_spline, &names)?;
     laps.lap(Stage::SmoothingAngles);
@@ -186,8 +184,14 @@ pub(crate) fn stream_tail(
 }
 
 /// The flagged frames (sorted trial indices) among `start..end` emptied (NaN) in `k`, whose
-/// rows are those frames.
-fn empty_flagged(flagged: &[usize], start: usize, end: usize, n: usize, k: &mut Kinematics) {
+/// rows are those frames (the whole trial: `0..frames`).
+pub(crate) fn empty_flagged(
+    flagged: &[usize],
+    start: usize,
+    end: usize,
+    n: usize,
+    k: &mut Kinematics,
+) {
     let from = flagged.partition_point(|&f| f < start);
     for &f in flagged[from..].iter().take_while(|&&f| f < end) {
         let r = (f - start) * n..(f - start + 1) * n;
