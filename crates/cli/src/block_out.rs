@@ -23,6 +23,8 @@ pub struct BlockOutputs {
     corrected: [TableFile; 2],
     baseline: [TableFile; 2],
     trc: formats::trc::TrcWriter,
+    /// Load columns of joint_loads.csv (its header without `time`).
+    loads_width: usize,
     /// The marker file's rate, first frame and units (for `markers_corrected.trc`).
     trc_meta: (f64, usize, formats::Units),
     /// Memory reused for each block's corrected markers.
@@ -157,6 +159,7 @@ impl BlockOutputs {
             corrected: pair(dir)?,
             baseline: pair(&fo)?,
             trc,
+            loads_width: loads_header.len() - 1,
             trc_meta: (trial.rate_hz, trial.first_frame, trial.units),
             spare: Vec::new(),
             files,
@@ -178,7 +181,7 @@ impl BlockOutputs {
     fn write(&mut self, b: &Block<'_>) -> anyhow::Result<()> {
         let model = b.model;
         let n = model.n_coords();
-        let width = invdyn::loads_header(model).len() - 1;
+        let width = self.loads_width;
         let (rate, first, units) = self.trc_meta;
         let spare = std::mem::take(&mut self.spare);
         let markers =
